@@ -105,15 +105,18 @@ class EquilibriumProblem:
         return np.flatnonzero(mask)
 
     # ------------------------------------------------------------------ functions of q
-    def energy(self, q: FloatArray, state: KinematicState | None = None) -> float:
-        """``V(q) − wᵀu`` [J]."""
+    # Each broadcasts over a batch: ``q`` (B, nq) with a batch state, and ``alpha`` (B, n_t)
+    # in a batch problem (see solve_equilibria).
+    def energy(self, q: FloatArray, state: KinematicState | None = None) -> Any:
+        """``V(q) − wᵀu`` [J] (``(B,)`` for a batch)."""
         state = state or self.grasp.state(q, order=1)
-        return self.grasp.energy(q) - float(self.wrench[:3] @ self._object_position(state, q))
+        value = self.grasp.energy(q) - self._object_position(state, q) @ self.wrench[:3]
+        return float(value) if np.ndim(value) == 0 else value
 
     def _object_position(self, state: KinematicState, q: FloatArray) -> FloatArray:
         g = self.grasp
         if g.hand.motion == "planar":
-            return np.asarray(q[g.object_q])
+            return np.asarray(q)[..., g.object_q]
         return state.position(g.hand.object_frame)  # spatial: forces only (torques are 0)
 
     def energy_gradient(self, state: KinematicState) -> FloatArray:
@@ -121,9 +124,10 @@ class EquilibriumProblem:
         g = self.grasp
         grad = g.energy_gradient(state.q)
         if g.hand.motion == "planar":
-            grad[g.object_v] -= self.wrench
+            grad[..., g.object_v] -= self.wrench
         else:
-            grad -= state.point_jacobian(g.hand.object_frame, np.zeros(3)).T @ self.wrench[:3]
+            jac = state.point_jacobian(g.hand.object_frame, np.zeros(3))
+            grad -= np.einsum("...ka,k->...a", jac, self.wrench[:3])
         return grad
 
     def energy_hessian(self, state: KinematicState) -> FloatArray:
@@ -132,15 +136,14 @@ class EquilibriumProblem:
         hess = g.energy_hessian(state.q)
         if g.hand.motion == "spatial" and np.any(self.wrench):
             hp = state.point_hessian(g.hand.object_frame, np.zeros(3))
-            hess -= np.einsum("k,kab->ab", self.wrench[:3], hp)
+            hess -= np.einsum("k,...kab->...ab", self.wrench[:3], hp)
         return hess
 
     def constraints(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
         """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]``."""
         g = self.grasp
         if self.use_contacts:
-            c = np.concatenate([g.contact_residual(state), g.tendon_lengths(state) - self.alpha])
-            return c, g.constraint_jacobian(state)
+            return self.constraint_residual(state), g.constraint_jacobian(state)
         return g.tendon_lengths(state) - self.alpha, g.actuation_jacobian(state)
 
     def constraint_residual(self, state: KinematicState) -> FloatArray:
@@ -148,7 +151,7 @@ class EquilibriumProblem:
         g = self.grasp
         lengths = g.tendon_lengths(state) - self.alpha
         if self.use_contacts:
-            return np.concatenate([g.contact_residual(state), lengths])
+            return np.concatenate([g.contact_residual(state), lengths], axis=-1)
         return lengths
 
     def lagrangian_hessian(

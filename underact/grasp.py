@@ -190,102 +190,143 @@ class Grasp:
 
     # ------------------------------------------------------------------ Lie group
     def to_pinocchio(self, q: FloatArray) -> FloatArray:
-        """Pinocchio configuration for grasp configuration ``q``."""
+        """Pinocchio configuration for grasp configuration ``q`` (or a batch ``(B, nq)``)."""
+        q = np.asarray(q)
+        if q.ndim > 1:
+            return np.array([self.to_pinocchio(row) for row in q])
         q_pin = self.hand.hand_q_pin(q[: self.n_theta])
         q_pin[self.hand.object_q_indices] = q[self.object_q]
         return q_pin
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """``q ⊕ δq``: addition, on the Lie group for a spatial object."""
+        """``q ⊕ δq``: addition, on the Lie group for a spatial object (rows of a batch)."""
         out = np.array(q, dtype=float)
+        if self.hand.motion == "spatial" and out.ndim > 1:
+            return np.array([self.integrate(a, b) for a, b in zip(out, dq, strict=True)])
         n = self.object_q.start
-        out[:n] += dq[:n]
+        out[..., :n] += dq[..., :n]
         if self.hand.motion == "planar":
-            out[self.object_q] += dq[self.object_v]
+            out[..., self.object_q] += dq[..., self.object_v]
         else:
             out[self.object_q] = pin.integrate(self._lie, q[self.object_q], dq[self.object_v])
         return out
 
     def difference(self, q0: FloatArray, q1: FloatArray) -> FloatArray:
-        """``q1 ⊖ q0``: the tangent ``δq`` with ``q0 ⊕ δq = q1``."""
-        out = np.zeros(self.nv)
+        """``q1 ⊖ q0``: the tangent ``δq`` with ``q0 ⊕ δq = q1`` (rows of a batch)."""
+        q0, q1 = np.asarray(q0), np.asarray(q1)
+        if self.hand.motion == "spatial" and max(q0.ndim, q1.ndim) > 1:
+            q0, q1 = np.broadcast_arrays(q0, q1)
+            return np.array([self.difference(a, b) for a, b in zip(q0, q1, strict=True)])
+        shape = np.broadcast_shapes(q0.shape, q1.shape)[:-1]
+        out = np.zeros((*shape, self.nv))
         n = self.object_q.start
-        out[:n] = q1[:n] - q0[:n]
+        out[..., :n] = q1[..., :n] - q0[..., :n]
         if self.hand.motion == "planar":
-            out[self.object_v] = q1[self.object_q] - q0[self.object_q]
+            out[..., self.object_v] = q1[..., self.object_q] - q0[..., self.object_q]
         else:
             out[self.object_v] = pin.difference(self._lie, q0[self.object_q], q1[self.object_q])
         return out
 
     def state(self, q: FloatArray, *, order: int = 2) -> KinematicState:
-        """Kinematics at ``q`` (``order=2`` includes second derivatives)."""
+        """Kinematics at ``q`` (``order=2`` includes second derivatives).
+
+        ``q`` of shape ``(B, nq)`` gives a batch state (see :mod:`underact.kinematics`), which
+        evaluates the frames the contacts and tendons declare.
+        """
+        q = np.asarray(q)
         return KinematicState(
             self.hand.pin_model,
             self._pin_data,
             self.to_pinocchio(q),
             self.G,
-            np.asarray(q),
+            q,
             order=order,
+            frames=self.frames if q.ndim > 1 else None,
+        )
+
+    @property
+    def batched(self) -> bool:
+        """Whether every contact, tendon and joint model accepts batch states."""
+        return (
+            all(c.batched for c in self.contacts)
+            and all(t.batched for t in self.tendons)
+            and all(j.model.batched for j in self.hand.joints)
         )
 
     # ------------------------------------------------------------------ constraints
+    @property
+    def frames(self) -> list[int]:
+        """Pinocchio frames the contacts and tendons read."""
+        out = [f for c in self.contacts for f in c.frames()]
+        out += [f for t in self.tendons for f in t.frames()]
+        return list(dict.fromkeys(out))
+
+    # Every assembly below broadcasts over a batch state's leading axis.
     def contact_residual(self, state: KinematicState) -> FloatArray:
         """``ω(q)`` of every contact, stacked in contact order."""
         if not self.contacts:
-            return np.zeros(0)
-        return np.concatenate([c.residual(state) for c in self.contacts])
+            return np.zeros((*state.shape, 0))
+        return np.concatenate([c.residual(state) for c in self.contacts], axis=-1)
 
     def contact_jacobian(self, state: KinematicState) -> FloatArray:
         """``Ω(q)``, shape ``(n_contact_rows, nv)``."""
         if not self.contacts:
-            return np.zeros((0, self.nv))
-        return np.vstack([c.jacobian(state) for c in self.contacts])
+            return np.zeros((*state.shape, 0, self.nv))
+        return np.concatenate([c.jacobian(state) for c in self.contacts], axis=-2)
 
     def contact_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         """``Σ_i λ_i ∇²ω_i`` over every contact row."""
-        out = np.zeros((self.nv, self.nv))
+        out = np.zeros((*state.shape, self.nv, self.nv))
         start = 0
         for c in self.contacts:
-            out += c.curvature(state, lam[start : start + c.rows])
+            out += c.curvature(state, lam[..., start : start + c.rows])
             start += c.rows
         return out
 
     def tendon_lengths(self, state: KinematicState) -> FloatArray:
         """``a(q)`` of every tendon [m, or rad for a direct drive]."""
-        return np.array([t.length(state) for t in self.tendons])
+        if not self.tendons:
+            return np.zeros((*state.shape, 0))
+        return np.stack([np.asarray(t.length(state), dtype=float) for t in self.tendons], axis=-1)
 
     def actuation_jacobian(self, state: KinematicState) -> FloatArray:
         """``A(q)``, shape ``(n_tendons, nv)``."""
         if not self.tendons:
-            return np.zeros((0, self.nv))
-        return np.vstack([t.jacobian(state) for t in self.tendons])
+            return np.zeros((*state.shape, 0, self.nv))
+        return np.stack([t.jacobian(state) for t in self.tendons], axis=-2)
 
     def tendon_curvature(self, state: KinematicState, mu: FloatArray) -> FloatArray:
         """``Σ_j μ_j ∇²a_j``."""
-        out = np.zeros((self.nv, self.nv))
-        for t, m in zip(self.tendons, mu, strict=True):
-            out += t.curvature(state, float(m))
+        out = np.zeros((*state.shape, self.nv, self.nv))
+        mu = np.asarray(mu, dtype=float)
+        for j, t in enumerate(self.tendons):
+            m = mu[..., j]
+            out += t.curvature(state, float(m) if m.ndim == 0 else m)
         return out
 
     def constraint_jacobian(self, state: KinematicState) -> FloatArray:
         """``[Ω; A]`` (eq. 4), rows labelled by :attr:`constraint_labels`."""
-        return np.vstack([self.contact_jacobian(state), self.actuation_jacobian(state)])
+        return np.concatenate(
+            [self.contact_jacobian(state), self.actuation_jacobian(state)], axis=-2
+        )
 
     # ------------------------------------------------------------------ energy
-    def energy(self, q: FloatArray) -> float:
+    def energy(self, q: FloatArray) -> float | FloatArray:
         """Elastic energy ``V(q)`` [J] (joint springs and flexures)."""
-        return self.hand.elastic_energy(q[: self.n_theta])
+        return self.hand.elastic_energy(np.asarray(q)[..., : self.n_theta])
 
     def energy_gradient(self, q: FloatArray) -> FloatArray:
         """``∇V`` over the tangent coordinates."""
-        g = np.zeros(self.nv)
-        g[: self.n_theta] = self.hand.elastic_gradient(q[: self.n_theta])
+        q = np.asarray(q)
+        g = np.zeros((*q.shape[:-1], self.nv))
+        g[..., : self.n_theta] = self.hand.elastic_gradient(q[..., : self.n_theta])
         return g
 
     def energy_hessian(self, q: FloatArray) -> FloatArray:
         """``∇²V``."""
-        h = np.zeros((self.nv, self.nv))
-        h[: self.n_theta, : self.n_theta] = self.hand.elastic_hessian(q[: self.n_theta])
+        q = np.asarray(q)
+        h = np.zeros((*q.shape[:-1], self.nv, self.nv))
+        h[..., : self.n_theta, : self.n_theta] = self.hand.elastic_hessian(q[..., : self.n_theta])
         return h
 
     # ------------------------------------------------------------------ assembling

@@ -15,9 +15,18 @@ Second derivatives of points and vectors are returned symmetrised,
 ``T[:, a, b] = ½(∂²x/∂q_a∂q_b + ∂²x/∂q_b∂q_a)``: on Euclidean coordinates that is the Hessian
 itself; on the spatial object's Lie-group coordinates it is the second derivative along the
 retraction ``q ⊕ δq``, which is what the pseudo-stiffness (eq. 7) needs.
+
+Batches. A state can hold ``B`` configurations at once (``q`` of shape ``(B, nq)``): every
+quantity then gains a leading axis (``(B, 6, nv)`` Jacobians, ``(B, 3)`` points, ...), and the
+methods broadcast over it, so code written with ``...`` indexing serves one configuration and a
+batch alike. A batch evaluates Pinocchio once per configuration and keeps only the frames it
+is asked for; the assembly above it is then vectorised over the batch (the map's frontier is
+solved this way, see :func:`underact.equilibrium.solve_equilibria`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -27,6 +36,15 @@ FloatArray = NDArray[np.float64]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
+# [v]× = (v @ _CROSS).reshape(3, 3): _CROSS[k, 3 i + j] = −ε_ijk
+_CROSS = np.zeros((3, 9))
+for _i, _j, _k, _sign in ((0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1)):
+    _CROSS[_k, 3 * _i + _j] = -_sign
+    _CROSS[_k, 3 * _j + _i] = _sign
+# component i of a × b is a[_NEXT[i]] b[_PREV[i]] − a[_PREV[i]] b[_NEXT[i]]
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
 
 def kinematic_hessian(model: pin.Model, data: pin.Data, frame_id: int) -> FloatArray:
     """Frame kinematic Hessian ``H[:, a, b] = ∂J[:, a]/∂v_b``, LOCAL_WORLD_ALIGNED.
@@ -35,28 +53,45 @@ def kinematic_hessian(model: pin.Model, data: pin.Data, frame_id: int) -> FloatA
     ``computeJointKinematicHessians``. Works around Pinocchio 4.1's layout (PITFALLS.md).
     """
     raw = pin.getFrameKinematicHessian(model, data, frame_id, _LWA)
-    return np.reshape(np.asarray(raw).ravel(), raw.shape, order="F")
+    return _hessian_layout(np.asarray(raw))
+
+
+def _hessian_layout(raw: FloatArray) -> FloatArray:
+    """Reorder raw ``(..., 6, n, n)`` kinematic Hessians: Pinocchio 4.1 fills the buffer
+    column-major, so ``H[i, a, b] = flat[i + 6 a + 6 n b]`` of the C-order flattening."""
+    n = raw.shape[-1]
+    lead = raw.shape[:-3]
+    flat = np.reshape(raw, (*lead, n, n, 6))
+    return np.ascontiguousarray(np.moveaxis(flat, (-3, -2, -1), (-1, -2, -3)))
 
 
 def cross_matrix(v: FloatArray) -> FloatArray:
-    """``[v]×`` such that ``[v]× w = v × w``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    """``[v]×`` such that ``[v]× w = v × w``; broadcasts over leading axes of ``v``."""
+    return np.reshape(v @ _CROSS, (*np.shape(v)[:-1], 3, 3))
+
+
+def matvec(m: FloatArray, v: FloatArray) -> FloatArray:
+    """``m v`` over the last two axes of ``m`` and the last axis of ``v``, broadcasting."""
+    return np.asarray((m @ np.asarray(v)[..., None])[..., 0])
 
 
 def _sym(t: FloatArray) -> FloatArray:
-    return 0.5 * (t + np.swapaxes(t, 1, 2))
+    return 0.5 * (t + np.swapaxes(t, -1, -2))
 
 
 class KinematicState:
-    """Frames of the Pinocchio model at one configuration, in grasp tangent coordinates.
+    """Frames of the Pinocchio model at one configuration or a batch, in grasp coordinates.
 
     Args:
         model: Pinocchio model.
-        data: A Pinocchio data of ``model`` (overwritten).
-        q_pin: Pinocchio configuration.
+        data: A Pinocchio data of ``model`` (overwritten; for a batch it is left at the last
+            configuration).
+        q_pin: Pinocchio configuration ``(nq_pin,)``, or ``(B, nq_pin)`` for a batch.
         G: ``∂v_pin/∂q`` [shape ``(nv_pin, nv)``], constant.
-        q: The grasp configuration itself (contact plugins read their parameters from it).
+        q: The grasp configuration itself, ``(nq,)`` or ``(B, nq)`` (contact plugins read
+            their parameters from it).
         order: 1 for Jacobians only, 2 for second derivatives too.
+        frames: For a batch, the frames to evaluate (a batch keeps only these).
     """
 
     def __init__(
@@ -68,6 +103,7 @@ class KinematicState:
         q: FloatArray,
         *,
         order: int = 2,
+        frames: Sequence[int] | None = None,
     ) -> None:
         self.model = model
         self.data = data
@@ -77,47 +113,101 @@ class KinematicState:
         self._GT = G.T
         self.nv = G.shape[1]
         self.order = order
+        #: Leading batch shape: ``()`` for one configuration, ``(B,)`` for a batch.
+        self.shape: tuple[int, ...] = tuple(np.shape(q_pin)[:-1])
+        self._jac: dict[int, FloatArray] = {}
+        self._hess: dict[int, FloatArray] = {}
+        self._rot: dict[int, FloatArray] = {}
+        self._trans: dict[int, FloatArray] = {}
+        #: Per-state scratch space for plugins: results reused by residual, Jacobian and
+        #: curvature at the same configuration (keys are the plugin's own).
+        self.memo: dict[object, object] = {}
+        if self.shape:
+            if frames is None:
+                raise ValueError("a batch KinematicState needs the frames to evaluate")
+            self._evaluate_batch(list(dict.fromkeys(frames)))
+            return
         pin.computeJointJacobians(model, data, q_pin)
         pin.updateFramePlacements(model, data)
         if order >= 2:
             pin.computeJointKinematicHessians(model, data)
-        self._jac: dict[int, FloatArray] = {}
-        self._hess: dict[int, FloatArray] = {}
-        self._rot: dict[int, FloatArray] = {}
-        #: Per-state scratch space for plugins: results reused by residual, Jacobian and
-        #: curvature at the same configuration (keys are the plugin's own).
-        self.memo: dict[object, object] = {}
+
+    def _evaluate_batch(self, frames: list[int]) -> None:
+        model, data, q_pin = self.model, self.data, np.asarray(self.q_pin)
+        n_batch, nvp = q_pin.shape[0], model.nv
+        trans = np.empty((len(frames), n_batch, 3))
+        rot = np.empty((len(frames), n_batch, 3, 3))
+        jac = np.empty((len(frames), n_batch, 6, nvp))
+        hess = np.empty((len(frames), n_batch, 6, nvp, nvp)) if self.order >= 2 else None
+        for k in range(n_batch):
+            pin.computeJointJacobians(model, data, q_pin[k])
+            pin.updateFramePlacements(model, data)
+            if hess is not None:
+                pin.computeJointKinematicHessians(model, data)
+            for i, f in enumerate(frames):
+                oMf = data.oMf[f]
+                trans[i, k] = oMf.translation
+                rot[i, k] = oMf.rotation
+                jac[i, k] = pin.getFrameJacobian(model, data, f, _LWA)
+                if hess is not None:
+                    hess[i, k] = pin.getFrameKinematicHessian(model, data, f, _LWA)
+        jac_q = jac @ self.G
+        hess_q = None if hess is None else self._GT @ _hessian_layout(hess) @ self.G
+        for i, f in enumerate(frames):
+            self._trans[f] = trans[i]
+            self._rot[f] = rot[i]
+            self._jac[f] = jac_q[i]
+            if hess_q is not None:
+                self._hess[f] = hess_q[i]
+
+    def _missing(self, frame_id: int) -> KeyError:
+        return KeyError(
+            f"frame {frame_id} was not evaluated in this batch (evaluated: "
+            f"{sorted(self._jac)}); declare it in the plugin's frames()"
+        )
 
     # ------------------------------------------------------------------ frames
     def position(self, frame_id: int) -> FloatArray:
-        """World position of the frame origin [m]."""
-        return np.array(self.data.oMf[frame_id].translation)
+        """World position of the frame origin [m], ``(..., 3)``."""
+        trans = self._trans.get(frame_id)
+        if trans is None:
+            if self.shape:
+                raise self._missing(frame_id)
+            trans = np.array(self.data.oMf[frame_id].translation)
+            self._trans[frame_id] = trans
+        return trans
 
     def rotation(self, frame_id: int) -> FloatArray:
-        """World rotation of the frame."""
+        """World rotation of the frame, ``(..., 3, 3)``."""
         rot = self._rot.get(frame_id)
         if rot is None:
+            if self.shape:
+                raise self._missing(frame_id)
             rot = np.array(self.data.oMf[frame_id].rotation)
             self._rot[frame_id] = rot
         return rot
 
     def jacobian(self, frame_id: int) -> FloatArray:
-        """``(v; ω)`` Jacobian of the frame in world axes, shape ``(6, nv)``."""
+        """``(v; ω)`` Jacobian of the frame in world axes, shape ``(..., 6, nv)``."""
         jac = self._jac.get(frame_id)
         if jac is None:
+            if self.shape:
+                raise self._missing(frame_id)
             raw = pin.getFrameJacobian(self.model, self.data, frame_id, _LWA)
             jac = raw @ self.G
             self._jac[frame_id] = jac
         return jac
 
     def hessian(self, frame_id: int) -> FloatArray:
-        """Raw ``∂J[:, a]/∂q_b`` of the frame, shape ``(6, nv, nv)`` (not symmetrised)."""
+        """Raw ``∂J[:, a]/∂q_b`` of the frame, shape ``(..., 6, nv, nv)`` (not symmetrised)."""
         if self.order < 2:
             raise RuntimeError(
                 "KinematicState was evaluated with order=1; second derivatives need 2"
             )
         hess = self._hess.get(frame_id)
         if hess is None:
+            if self.shape:
+                raise self._missing(frame_id)
             raw = kinematic_hessian(self.model, self.data, frame_id)
             hess = self._GT @ raw @ self.G  # (6, nv, nv): Gᵀ H_k G for each row k
             self._hess[frame_id] = hess
@@ -125,58 +215,55 @@ class KinematicState:
 
     # ------------------------------------------------------------------ points and vectors
     def point(self, frame_id: int, local: FloatArray) -> FloatArray:
-        """World position of the point ``local`` [m] fixed in the frame."""
-        oMf = self.data.oMf[frame_id]
-        return np.array(oMf.translation + oMf.rotation @ local)
+        """World position of the point ``local`` [m] fixed in the frame, ``(..., 3)``."""
+        return self.position(frame_id) + matvec(self.rotation(frame_id), local)
 
     def point_jacobian(self, frame_id: int, local: FloatArray) -> FloatArray:
-        """``∂x/∂q`` of a point fixed in the frame, shape ``(3, nv)``."""
-        r = self.rotation(frame_id) @ local
+        """``∂x/∂q`` of a point fixed in the frame, shape ``(..., 3, nv)``."""
+        r = matvec(self.rotation(frame_id), local)
         jac = self.jacobian(frame_id)
-        return jac[:3] - cross_matrix(r) @ jac[3:]
+        return jac[..., :3, :] - cross_matrix(r) @ jac[..., 3:, :]
 
     def point_hessian(self, frame_id: int, local: FloatArray) -> FloatArray:
-        """Symmetrised ``∂²x/∂q∂q`` of a point fixed in the frame, shape ``(3, nv, nv)``."""
-        r = self.rotation(frame_id) @ local
-        return _sym(self.hessian(frame_id)[:3] + self._rotating_raw(frame_id, r))
+        """Symmetrised ``∂²x/∂q∂q`` of a point fixed in the frame, shape ``(..., 3, nv, nv)``."""
+        r = matvec(self.rotation(frame_id), local)
+        return _sym(self.hessian(frame_id)[..., :3, :, :] + self._rotating_raw(frame_id, r))
 
     def vector(self, frame_id: int, local: FloatArray) -> FloatArray:
-        """World components of a vector fixed in the frame."""
-        return self.rotation(frame_id) @ local
+        """World components of a vector fixed in the frame, ``(..., 3)``."""
+        return matvec(self.rotation(frame_id), local)
 
     def vector_jacobian(self, frame_id: int, local: FloatArray) -> FloatArray:
-        """``∂(R v)/∂q = ω_a × R v``, shape ``(3, nv)``."""
-        r = self.rotation(frame_id) @ local
-        return -cross_matrix(r) @ self.jacobian(frame_id)[3:]
+        """``∂(R v)/∂q = ω_a × R v``, shape ``(..., 3, nv)``."""
+        r = matvec(self.rotation(frame_id), local)
+        return -cross_matrix(r) @ self.jacobian(frame_id)[..., 3:, :]
 
     def vector_hessian(self, frame_id: int, local: FloatArray) -> FloatArray:
-        """Symmetrised ``∂²(R v)/∂q∂q``, shape ``(3, nv, nv)``."""
-        r = self.rotation(frame_id) @ local
+        """Symmetrised ``∂²(R v)/∂q∂q``, shape ``(..., 3, nv, nv)``."""
+        r = matvec(self.rotation(frame_id), local)
         return _sym(self._rotating_raw(frame_id, r))
 
     def _rotating_raw(self, frame_id: int, r: FloatArray) -> FloatArray:
         """Raw ``∂(ω_a × r)/∂q_b = (∂ω_a/∂q_b) × r + ω_a × (ω_b × r)`` for ``r = R v``."""
-        hess_w = self.hessian(frame_id)[3:]  # (3, nv, nv): d omega_a / d q_b
-        w = self.jacobian(frame_id)[3:]  # (3, nv)
+        hess_w = self.hessian(frame_id)[..., 3:, :, :]  # (..., 3, nv, nv): d omega_a / d q_b
+        w = self.jacobian(frame_id)[..., 3:, :]  # (..., 3, nv)
+        nv = w.shape[-1]
         rx = cross_matrix(r)
-        nv = w.shape[1]
-        term1 = -(rx @ hess_w.reshape(3, nv * nv)).reshape(3, nv, nv)  # h × r = −[r]× h
-        x = -rx @ w  # (3, nv): omega_b × r
-        # term2[:, a, b] = omega_a × x_b, component by component
-        term2 = np.stack(
-            [
-                np.outer(w[1], x[2]) - np.outer(w[2], x[1]),
-                np.outer(w[2], x[0]) - np.outer(w[0], x[2]),
-                np.outer(w[0], x[1]) - np.outer(w[1], x[0]),
-            ]
+        lead = hess_w.shape[:-3]
+        # h × r = −[r]× h
+        term1 = -np.reshape(rx @ np.reshape(hess_w, (*lead, 3, nv * nv)), hess_w.shape)
+        x = -rx @ w  # (..., 3, nv): omega_b × r
+        # term2[i, a, b] = (omega_a × x_b)_i
+        term2 = (
+            w[..., _NEXT, :, None] * x[..., _PREV, None, :]
+            - w[..., _PREV, :, None] * x[..., _NEXT, None, :]
         )
         return np.asarray(term1 + term2)
 
     def angular_jacobian_z(self, frame_id: int) -> FloatArray:
-        """``∂φ/∂q`` of the frame's planar angle about world z, shape ``(nv,)``."""
-        return np.array(self.jacobian(frame_id)[5])
+        """``∂φ/∂q`` of the frame's planar angle about world z, shape ``(..., nv)``."""
+        return np.array(self.jacobian(frame_id)[..., 5, :])
 
     def angular_hessian_z(self, frame_id: int) -> FloatArray:
         """Symmetrised ``∂²φ/∂q∂q`` of the planar angle about world z."""
-        h = self.hessian(frame_id)[5]
-        return 0.5 * (h + h.T)
+        return _sym(self.hessian(frame_id)[..., 5, :, :])

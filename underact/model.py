@@ -292,22 +292,32 @@ class HandModel:
         """Pinocchio configuration of the hand for coordinates ``θ`` (object at neutral)."""
         return pin.integrate(self.pin_model, self.q_neutral, self.G_theta @ theta)
 
-    def elastic_energy(self, theta: FloatArray) -> float:
-        """Elastic energy of the hand [J]."""
-        return float(sum(j.model.energy(theta[j.coords]) for j in self.joints))
+    def _batched_joints(self, theta: FloatArray) -> bool:
+        return np.ndim(theta) == 1 or all(j.model.batched for j in self.joints)
+
+    def elastic_energy(self, theta: FloatArray) -> float | FloatArray:
+        """Elastic energy of the hand [J]; ``θ`` may be a batch ``(B, n_theta)``."""
+        if not self._batched_joints(theta):
+            return np.array([self.elastic_energy(t) for t in theta])
+        total = sum(j.model.energy(theta[..., j.coords]) for j in self.joints)
+        return float(total) if np.ndim(theta) == 1 else np.asarray(total) + np.zeros(len(theta))
 
     def elastic_gradient(self, theta: FloatArray) -> FloatArray:
         """``∂V_elastic/∂θ``."""
-        g = np.zeros(self.n_theta)
+        if not self._batched_joints(theta):
+            return np.array([self.elastic_gradient(t) for t in theta])
+        g = np.zeros(np.shape(theta))
         for j in self.joints:
-            g[j.coords] = j.model.energy_gradient(theta[j.coords])
+            g[..., j.coords] = j.model.energy_gradient(theta[..., j.coords])
         return g
 
     def elastic_hessian(self, theta: FloatArray) -> FloatArray:
         """``∂²V_elastic/∂θ²`` (block diagonal)."""
-        h = np.zeros((self.n_theta, self.n_theta))
+        if not self._batched_joints(theta):
+            return np.array([self.elastic_hessian(t) for t in theta])
+        h = np.zeros((*np.shape(theta), self.n_theta))
         for j in self.joints:
-            h[j.coords, j.coords] = j.model.energy_hessian(theta[j.coords])
+            h[..., j.coords, j.coords] = j.model.energy_hessian(theta[..., j.coords])
         return h
 
     def nominal_dof(self) -> int:

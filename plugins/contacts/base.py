@@ -69,6 +69,10 @@ class ContactModel(ABC):
         n_params: Coordinates the contact adds to ``q``.
         row_labels: One label per row.
         pad_shapes: Pad shapes the model accepts.
+        batched: Whether :meth:`residual`, :meth:`jacobian`, :meth:`curvature` and
+            :meth:`force_components` also accept a batch :class:`KinematicState` (arrays with a
+            leading axis; see :mod:`underact.kinematics`). The map solves its frontier as one
+            batch when every contact of the grasp is batched, node by node otherwise.
     """
 
     name: ClassVar[str]
@@ -78,6 +82,7 @@ class ContactModel(ABC):
     n_params: ClassVar[int] = 0
     row_labels: ClassVar[tuple[str, ...]]
     pad_shapes: ClassVar[tuple[str, ...]] = ("flat", "cylinder", "sphere")
+    batched: ClassVar[bool] = False
 
     def __init__(self, pad: PadAnnotation, obj: ObjectShape) -> None:
         self.pad = pad
@@ -93,6 +98,10 @@ class ContactModel(ABC):
         self.pad_frame = model.link_frame(self.pad.link)
         self.object_frame = model.object_frame
         self.param_index = param_index
+
+    def frames(self) -> list[int]:
+        """Pinocchio frames the contact reads (a batch state evaluates only these)."""
+        return [self.pad_frame, self.object_frame]
 
     def param_labels(self) -> list[str]:
         """Labels of the contact's own coordinates."""
@@ -191,9 +200,10 @@ class ContactModel(ABC):
         """World position of the contact point on the pad [m]."""
         return state.point(self.pad_frame, self.curve.point(self._s(state)))
 
-    def _s(self, state: KinematicState) -> float:
+    def _s(self, state: KinematicState) -> float | FloatArray:
+        """The contact parameter: a number, or ``(B,)`` for a batch."""
         if self.n_params:
-            return float(state.q[self.param_index])
+            return np.asarray(state.q)[..., self.param_index]
         return float(getattr(self, "s_ref", 0.0))
 
 
@@ -213,34 +223,41 @@ def _integrate_like(state: KinematicState, dv: FloatArray) -> tuple[FloatArray, 
 
 def angle_derivatives(
     v: FloatArray, jac: FloatArray, hess: FloatArray | None
-) -> tuple[float, FloatArray, FloatArray | None]:
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """``φ = atan2(v_y, v_x)`` of a world vector with its gradient and Hessian.
 
-    ``jac`` is ``∂v/∂q`` (3, nv), ``hess`` the symmetric ``∂²v/∂q∂q`` (3, nv, nv).
+    ``jac`` is ``∂v/∂q`` (..., 3, nv), ``hess`` the symmetric ``∂²v/∂q∂q`` (..., 3, nv, nv);
+    leading batch axes broadcast.
     """
-    x, y = float(v[0]), float(v[1])
+    x, y = v[..., 0], v[..., 1]
     r2 = x * x + y * y
-    jx, jy = jac[0], jac[1]
-    grad = (x * jy - y * jx) / r2
+    jx, jy = jac[..., 0, :], jac[..., 1, :]
+    num = x[..., None] * jy - y[..., None] * jx
+    grad = num / r2[..., None]
     if hess is None:
-        return float(np.arctan2(y, x)), grad, None
-    num = x * jy - y * jx
-    dnum = np.outer(jy, jx) - np.outer(jx, jy) + x * hess[1] - y * hess[0]
-    dr2 = 2.0 * (x * jx + y * jy)
-    h = dnum / r2 - np.outer(num, dr2) / r2**2
-    return float(np.arctan2(y, x)), grad, 0.5 * (h + h.T)
+        return np.arctan2(y, x), grad, None
+    x2, y2, r2_2 = x[..., None, None], y[..., None, None], r2[..., None, None]
+    dnum = (
+        jy[..., :, None] * jx[..., None, :]
+        - jx[..., :, None] * jy[..., None, :]
+        + x2 * hess[..., 1, :, :]
+        - y2 * hess[..., 0, :, :]
+    )
+    dr2 = 2.0 * (x[..., None] * jx + y[..., None] * jy)
+    h = dnum / r2_2 - num[..., :, None] * dr2[..., None, :] / (r2_2 * r2_2)
+    return np.arctan2(y, x), grad, 0.5 * (h + np.swapaxes(h, -1, -2))
 
 
-def wrap_angle(a: float) -> float:
+def wrap_angle(a: float | FloatArray) -> FloatArray:
     """``a`` wrapped to ``(−π, π]``."""
-    return float(np.arctan2(np.sin(a), np.cos(a)))
+    return np.arctan2(np.sin(a), np.cos(a))
 
 
 def pad_point_derivatives(
     state: KinematicState,
     frame: int,
     curve: PadCurve,
-    s: float,
+    s: float | FloatArray,
     s_index: int | None,
     *,
     second: bool = True,
@@ -263,7 +280,7 @@ def pad_normal_derivatives(
     state: KinematicState,
     frame: int,
     curve: PadCurve,
-    s: float,
+    s: float | FloatArray,
     s_index: int | None,
     *,
     second: bool = True,
@@ -316,9 +333,9 @@ def _add_parameter_column(
     hess: FloatArray | None,
 ) -> None:
     """Add the ``s`` column: ``∂x/∂s = R d1``, ``∂²x/∂s∂q = ω × R d1``, ``∂²x/∂s² = R d2``."""
-    jac[:, index] += state.vector(frame, d1_local)
+    jac[..., :, index] += state.vector(frame, d1_local)
     if hess is not None:
         mixed = state.vector_jacobian(frame, d1_local)
-        hess[:, :, index] += mixed
-        hess[:, index, :] += mixed
-        hess[:, index, index] += state.vector(frame, d2_local)
+        hess[..., :, :, index] += mixed
+        hess[..., :, index, :] += mixed
+        hess[..., :, index, index] += state.vector(frame, d2_local)

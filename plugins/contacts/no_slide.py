@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from underact.plugins.contacts.base import FloatArray
 from underact.plugins.contacts.planar import PlanarDiscContact
 
@@ -37,20 +35,13 @@ class PlanarNoSlide(PlanarDiscContact):
         super().set_reference(state)
 
     def residual(self, state: KinematicState) -> FloatArray:
-        pos, _, _ = self._position_rows(state, second=False)
-        ang, _, _ = self._angle_row(state, second=False)
-        return np.array([pos[0], pos[1], ang])
+        return self._rows(state, self._angle_row(state, second=False))[0]
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        _, jpos, _ = self._position_rows(state, second=False)
-        _, jang, _ = self._angle_row(state, second=False)
-        return np.vstack([jpos, jang[None, :]])
+        return self._rows(state, self._angle_row(state, second=False))[1]
 
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
-        _, _, hpos = self._position_rows(state)
-        _, _, hang = self._angle_row(state)
-        assert hpos is not None and hang is not None
-        return self._contract(lam[:2], hpos) + lam[2] * hang
+        return self._curvature3(state, lam, self._angle_row(state)[2])
 
     def _moment(self, state: KinematicState, lam: FloatArray, force: FloatArray) -> float | None:
         # Torque on the object about its centre from the angle row is +λ_ang; take away the

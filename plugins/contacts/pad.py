@@ -7,6 +7,9 @@ The pad's contact parameter ``s`` is arc length from the pad's reference point `
 * ``cylinder`` / ``sphere`` of radius ``ρ > 0`` about :math:`c = x_0 - ρ n_0`:
   :math:`n(s) = \cos(s/ρ)\,n_0 + \sin(s/ρ)\,t_0`, :math:`r(s) = c + ρ\,n(s)`;
 * a ``sphere`` of radius 0 is a point: :math:`r(s) = x_0`.
+
+Every method takes ``s`` as a number or as an array of shape ``(B,)`` (a batch of
+configurations) and returns ``(3,)`` or ``(B, 3)``.
 """
 
 from __future__ import annotations
@@ -31,58 +34,64 @@ class PadCurve:
         self.centre = self.x0 - self.rho * self.n0
         self.length = float(pad.length)
 
-    def _angle(self, s: float) -> tuple[float, float]:
-        a = s / self.rho
+    def _angle(self, s: float | FloatArray) -> tuple[FloatArray, FloatArray]:
+        a = np.asarray(s, dtype=float)[..., None] / self.rho
         return np.cos(a), np.sin(a)
 
-    def normal(self, s: float) -> FloatArray:
+    @staticmethod
+    def _constant(v: FloatArray, s: float | FloatArray) -> FloatArray:
+        return np.array(np.broadcast_to(v, (*np.shape(s), 3)))
+
+    def normal(self, s: float | FloatArray) -> FloatArray:
         """Outward unit normal ``n(s)``."""
         if self.rho == 0.0:
-            return self.n0.copy()
+            return self._constant(self.n0, s)
         c, si = self._angle(s)
         return c * self.n0 + si * self.t0
 
-    def tangent(self, s: float) -> FloatArray:
+    def tangent(self, s: float | FloatArray) -> FloatArray:
         """Unit tangent ``t(s) = r'(s)`` (for a point pad, ``t0``)."""
         if self.rho == 0.0:
-            return self.t0.copy()
+            return self._constant(self.t0, s)
         c, si = self._angle(s)
         return c * self.t0 - si * self.n0
 
-    def dtangent(self, s: float) -> FloatArray:
+    def dtangent(self, s: float | FloatArray) -> FloatArray:
         """``t'(s)``."""
         if self.rho == 0.0:
-            return np.zeros(3)
+            return self._constant(np.zeros(3), s)
         return -self.normal(s) / self.rho
 
-    def point(self, s: float) -> FloatArray:
+    def point(self, s: float | FloatArray) -> FloatArray:
         """``r(s)`` [m]."""
         if self.rho == 0.0:
-            return self.x0 + (s * self.t0 if self.pad.shape == "flat" else 0.0)
+            if self.pad.shape == "flat":
+                return self.x0 + np.asarray(s, dtype=float)[..., None] * self.t0
+            return self._constant(self.x0, s)
         return self.centre + self.rho * self.normal(s)
 
-    def dpoint(self, s: float) -> FloatArray:
+    def dpoint(self, s: float | FloatArray) -> FloatArray:
         """``r'(s)``."""
         if self.pad.shape == "sphere" and self.rho == 0.0:
-            return np.zeros(3)
+            return self._constant(np.zeros(3), s)
         return self.tangent(s)
 
-    def ddpoint(self, s: float) -> FloatArray:
+    def ddpoint(self, s: float | FloatArray) -> FloatArray:
         """``r''(s)``."""
         if self.rho == 0.0:
-            return np.zeros(3)
+            return self._constant(np.zeros(3), s)
         return -self.normal(s) / self.rho
 
-    def dnormal(self, s: float) -> FloatArray:
+    def dnormal(self, s: float | FloatArray) -> FloatArray:
         """``n'(s)``."""
         if self.rho == 0.0:
-            return np.zeros(3)
+            return self._constant(np.zeros(3), s)
         return self.tangent(s) / self.rho
 
-    def ddnormal(self, s: float) -> FloatArray:
+    def ddnormal(self, s: float | FloatArray) -> FloatArray:
         """``n''(s)``."""
         if self.rho == 0.0:
-            return np.zeros(3)
+            return self._constant(np.zeros(3), s)
         return -self.normal(s) / self.rho**2
 
     def closest_parameter(self, local_point: FloatArray) -> float:

@@ -8,6 +8,8 @@ centre ``c`` must sit at ``p + R n``; the two *position rows* are
 so the force on the object is ``F = −λ_{xy}``, with normal part ``F·n`` (> 0 pushes) and
 shear part ``F·t``. Angles are measured about the world z axis: ``γ`` of the pad normal,
 ``ψ`` of the object.
+
+Every derivative here broadcasts over a leading batch axis (``batched = True``).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ class PlanarDiscContact(ContactModel):
     """Base of planar contacts between a pad and a disc-shaped object."""
 
     motion = "planar"
+    batched = True
 
     def __init__(self, pad: PadAnnotation, obj: ObjectShape) -> None:
         super().__init__(pad, obj)
@@ -75,17 +78,19 @@ class PlanarDiscContact(ContactModel):
         )
         c = state.position(self.object_frame)
         jc = state.point_jacobian(self.object_frame, np.zeros(3))
-        value = (c - p - R * n)[:2]
-        jac = (jc - jp - R * jn)[:2]
+        value = (c - p - R * n)[..., :2]
+        jac = (jc - jp - R * jn)[..., :2, :]
         hess = None
         if hp is not None and hn is not None:
             hc = state.point_hessian(self.object_frame, np.zeros(3))
-            hess = (hc - hp - R * hn)[:2]
+            hess = (hc - hp - R * hn)[..., :2, :, :]
         return value, jac, hess
 
     def _angles(
         self, state: KinematicState, second: bool = True
-    ) -> tuple[float, FloatArray, FloatArray | None, float, FloatArray, FloatArray | None]:
+    ) -> tuple[
+        FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
+    ]:
         """``γ`` (pad normal) and ``ψ`` (object x axis) about z, with derivatives."""
         full = state.memo.get((id(self), "angles", True))
         if full is not None:
@@ -100,7 +105,9 @@ class PlanarDiscContact(ContactModel):
 
     def _compute_angles(
         self, state: KinematicState, second: bool
-    ) -> tuple[float, FloatArray, FloatArray | None, float, FloatArray, FloatArray | None]:
+    ) -> tuple[
+        FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
+    ]:
         s = self._s(state)
         n, jn, hn = pad_normal_derivatives(
             state, self.pad_frame, self.curve, s, self._s_index(), second=second
@@ -114,11 +121,11 @@ class PlanarDiscContact(ContactModel):
         return gamma, jg, hg, psi, jpsi, hpsi
 
     def set_reference(self, state: KinematicState) -> None:
-        s = self._s(state)
+        s = float(self._s(state))
         gamma, _, _, psi, _, _ = self._angles(state)
         self.s_ref = s
-        self.gamma_ref = gamma
-        self.psi_ref = psi
+        self.gamma_ref = float(gamma)
+        self.psi_ref = float(psi)
         n = state.vector(self.pad_frame, self.curve.normal(s))
         t = state.vector(self.pad_frame, self.curve.tangent(s))
         self.sigma = 1.0 if np.cross(t, n)[2] >= 0.0 else -1.0
@@ -155,6 +162,14 @@ class PlanarDiscContact(ContactModel):
         along = float(force @ t)
         return ContactForce(normal, along * t, self._moment(state, lam, force), (along,))
 
+    def force_components(self, state: KinematicState, lam: FloatArray) -> FloatArray:
+        """``(N, S)`` [N]: ``N = −λ_xy·n``, ``S = −λ_xy·t`` (batched)."""
+        s = self._s(state)
+        n = state.vector(self.pad_frame, self.curve.normal(s))[..., :2]
+        t = state.vector(self.pad_frame, self.curve.tangent(s))[..., :2]
+        force = -np.asarray(lam)[..., :2]
+        return np.stack([np.sum(force * n, axis=-1), np.sum(force * t, axis=-1)], axis=-1)
+
     def force_jacobian(
         self, state: KinematicState, lam: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
@@ -179,12 +194,31 @@ class PlanarDiscContact(ContactModel):
 
     @staticmethod
     def _contract(lam: FloatArray, hess: FloatArray) -> FloatArray:
-        out = np.einsum("k,kab->ab", lam, hess)
-        return 0.5 * (out + out.T)
+        out = np.einsum("...k,...kab->...ab", lam, hess)
+        return 0.5 * (out + np.swapaxes(out, -1, -2))
+
+    def _rows(
+        self, state: KinematicState, last: tuple[FloatArray, FloatArray, FloatArray | None]
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """The two position rows and a third row ``last`` (value, gradient, Hessian)."""
+        pos, jpos, hpos = self._position_rows(state, second=last[2] is not None)
+        value = np.concatenate([pos, np.asarray(last[0])[..., None]], axis=-1)
+        jac = np.concatenate([jpos, last[1][..., None, :]], axis=-2)
+        return value, jac, hpos
+
+    def _curvature3(
+        self, state: KinematicState, lam: FloatArray, third: FloatArray | None
+    ) -> FloatArray:
+        """``Σ λ_i ∇²ω_i`` over the two position rows and a third row of Hessian ``third``."""
+        _, _, hpos = self._position_rows(state)
+        if hpos is None or third is None:
+            raise RuntimeError("curvature needs a KinematicState of order 2")
+        lam = np.asarray(lam)
+        return self._contract(lam[..., :2], hpos) + lam[..., 2, None, None] * third
 
     def _angle_row(
         self, state: KinematicState, second: bool = True
-    ) -> tuple[float, FloatArray, FloatArray | None]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """``(γ − γ_ref) − (ψ − ψ_ref)`` [rad] with its derivatives."""
         gamma, jg, hg, psi, jpsi, hpsi = self._angles(state, second)
         value = wrap_angle(gamma - self.gamma_ref) - wrap_angle(psi - self.psi_ref)

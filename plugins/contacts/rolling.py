@@ -14,8 +14,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from underact.plugins.contacts.base import FloatArray
 from underact.plugins.contacts.planar import PlanarDiscContact
 
@@ -35,28 +33,21 @@ class PlanarRolling(PlanarDiscContact):
 
     def _roll_row(
         self, state: KinematicState, second: bool = True
-    ) -> tuple[float, FloatArray, FloatArray | None]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         s = self._s(state)
         angle, jac_a, hess_a = self._angle_row(state, second)
         k = self.sigma * self.obj.radius
         value = (s - self.s_ref) - k * angle
         jac = -k * jac_a
-        jac[self.param_index] += 1.0
+        jac[..., self.param_index] += 1.0
         hess = None if hess_a is None else -k * hess_a
         return value, jac, hess
 
     def residual(self, state: KinematicState) -> FloatArray:
-        pos, _, _ = self._position_rows(state, second=False)
-        roll, _, _ = self._roll_row(state, second=False)
-        return np.array([pos[0], pos[1], roll])
+        return self._rows(state, self._roll_row(state, second=False))[0]
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        _, jpos, _ = self._position_rows(state, second=False)
-        _, jroll, _ = self._roll_row(state, second=False)
-        return np.vstack([jpos, jroll[None, :]])
+        return self._rows(state, self._roll_row(state, second=False))[1]
 
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
-        _, _, hpos = self._position_rows(state)
-        _, _, hroll = self._roll_row(state)
-        assert hpos is not None and hroll is not None  # state.order >= 2 checked by the state
-        return self._contract(lam[:2], hpos) + lam[2] * hroll
+        return self._curvature3(state, lam, self._roll_row(state)[2])

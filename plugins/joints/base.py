@@ -34,6 +34,9 @@ class JointModel:
         nominal_dof: DOF this joint counts for in the Grübler count (a flexure counts as one
             bending DOF whatever its number of modes).
         joint_types: URDF joint types the model accepts.
+        batched: Whether the energy methods also accept ``θ`` of shape ``(B, n_coords)`` (a
+            batch of configurations) and return ``(B,)``, ``(B, n)``, ``(B, n, n)`` (or
+            arrays that broadcast to those).
     """
 
     name: ClassVar[str] = "plain"
@@ -41,6 +44,7 @@ class JointModel:
     params: ClassVar[tuple[Param, ...]] = ()
     nominal_dof: ClassVar[int] = 1
     joint_types: ClassVar[tuple[str, ...]] = ("revolute", "continuous", "prismatic")
+    batched: ClassVar[bool] = False
 
     def __init__(self, joint: UrdfJoint, params: dict[str, Any] | None = None) -> None:
         self.joint = joint

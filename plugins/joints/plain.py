@@ -9,3 +9,4 @@ class PlainJoint(JointModel):
     """A revolute, continuous or prismatic URDF joint with no spring (the default)."""
 
     name = "plain"
+    batched = True  # zero energy broadcasts

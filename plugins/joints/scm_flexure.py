@@ -65,6 +65,7 @@ class SCMFlexure(JointModel):
     """
 
     name = "scm_flexure"
+    batched = True
     element = "flexure"
     joint_types = ("revolute", "continuous")
     params = (
@@ -194,10 +195,10 @@ class SCMFlexure(JointModel):
         return self._K
 
     def energy(self, theta: FloatArray) -> float:
-        return 0.5 * float(theta @ self._K @ theta)
+        return 0.5 * np.einsum("...i,ij,...j->...", theta, self._K, theta)
 
     def energy_gradient(self, theta: FloatArray) -> FloatArray:
-        return np.asarray(self._K @ theta, dtype=float)
+        return np.asarray(np.asarray(theta) @ self._K, dtype=float)  # K is symmetric
 
     def energy_hessian(self, theta: FloatArray) -> FloatArray:
         return self._K.copy()

@@ -19,6 +19,7 @@ class SpringRevolute(JointModel):
     """
 
     name = "spring_revolute"
+    batched = True
     element = "spring"
     joint_types = ("revolute", "continuous")
     params = (
@@ -43,10 +44,10 @@ class SpringRevolute(JointModel):
         return float(self.values.get("rest", 0.0))
 
     def energy(self, theta: FloatArray) -> float:
-        return 0.5 * self.stiffness * float(theta[0] - self.rest) ** 2
+        return 0.5 * self.stiffness * (theta[..., 0] - self.rest) ** 2
 
     def energy_gradient(self, theta: FloatArray) -> FloatArray:
-        return np.array([self.stiffness * (theta[0] - self.rest)])
+        return self.stiffness * (np.asarray(theta)[..., :1] - self.rest)
 
     def energy_hessian(self, theta: FloatArray) -> FloatArray:
         return np.array([[self.stiffness]])

@@ -34,10 +34,13 @@ class TendonRoute(ABC):
         params: Schema of extra attributes on ``<underact:tendon>`` (third-party routes).
         unit: Unit dimension of the length ``a`` (``length``; ``angle`` for a direct drive of a
             revolute joint).
+        batched: Whether the methods also accept a batch :class:`KinematicState` (leading
+            axis; ``mu`` then has shape ``(B,)``).
     """
 
     name: ClassVar[str]
     params: ClassVar[tuple[Param, ...]] = ()
+    batched: ClassVar[bool] = False
 
     def __init__(self, tendon: TendonAnnotation) -> None:
         self.tendon = tendon
@@ -55,8 +58,12 @@ class TendonRoute(ABC):
     def bind(self, model: HandModel) -> None:
         """Look up frames and coordinate indices in ``model`` (called once)."""
 
+    def frames(self) -> list[int]:
+        """Pinocchio frames the route reads (a batch state evaluates only these)."""
+        return []
+
     @abstractmethod
-    def length(self, state: KinematicState) -> float:
+    def length(self, state: KinematicState) -> float | FloatArray:
         """Tendon length ``a(q)`` [m]."""
 
     @abstractmethod
@@ -64,7 +71,7 @@ class TendonRoute(ABC):
         """``∂a/∂q``, shape ``(nv,)``."""
 
     @abstractmethod
-    def curvature(self, state: KinematicState, mu: float) -> FloatArray:
+    def curvature(self, state: KinematicState, mu: float | FloatArray) -> FloatArray:
         """``μ ∇²a``, shape ``(nv, nv)``, symmetric."""
 
     def joints(self) -> list[str]:

@@ -23,6 +23,7 @@ class DirectDrive(TendonRoute):
     """One joint driven directly by its own actuator."""
 
     name = "direct"
+    batched = True
 
     def bind(self, model: HandModel) -> None:
         if self.tendon.joint is None:
@@ -38,13 +39,13 @@ class DirectDrive(TendonRoute):
     def joints(self) -> list[str]:
         return [self.tendon.joint] if self.tendon.joint else []
 
-    def length(self, state: KinematicState) -> float:
-        return float(self._row @ state.q[: self._row.size])
+    def length(self, state: KinematicState) -> FloatArray:
+        return np.asarray(state.q)[..., : self._row.size] @ self._row
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        grad = np.zeros(state.nv)
-        grad[: self._row.size] = self._row
+        grad = np.zeros((*state.shape, state.nv))
+        grad[..., : self._row.size] = self._row
         return grad
 
-    def curvature(self, state: KinematicState, mu: float) -> FloatArray:
-        return np.zeros((state.nv, state.nv))
+    def curvature(self, state: KinematicState, mu: float | FloatArray) -> FloatArray:
+        return np.zeros((*state.shape, state.nv, state.nv))

@@ -22,6 +22,7 @@ class PulleyRoute(TendonRoute):
     """Tendon over pulleys of constant radius."""
 
     name = "pulley"
+    batched = True
 
     def bind(self, model: HandModel) -> None:
         self._row = np.zeros(model.n_theta)
@@ -29,16 +30,16 @@ class PulleyRoute(TendonRoute):
             joint = model.joint(pulley.joint)
             self._row[joint.coords] -= pulley.radius * joint.model.angle_row
 
-    def _gradient(self, nv: int) -> FloatArray:
-        grad = np.zeros(nv)
-        grad[: self._row.size] = self._row
+    def _gradient(self, state: KinematicState) -> FloatArray:
+        grad = np.zeros((*state.shape, state.nv))
+        grad[..., : self._row.size] = self._row
         return grad
 
-    def length(self, state: KinematicState) -> float:
-        return float(self.tendon.rest_length + self._row @ state.q[: self._row.size])
+    def length(self, state: KinematicState) -> FloatArray:
+        return self.tendon.rest_length + np.asarray(state.q)[..., : self._row.size] @ self._row
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        return self._gradient(state.nv)
+        return self._gradient(state)
 
-    def curvature(self, state: KinematicState, mu: float) -> FloatArray:
-        return np.zeros((state.nv, state.nv))
+    def curvature(self, state: KinematicState, mu: float | FloatArray) -> FloatArray:
+        return np.zeros((*state.shape, state.nv, state.nv))

@@ -27,6 +27,7 @@ class ViaPointRoute(TendonRoute):
     """Tendon through via points on links (configuration-dependent length)."""
 
     name = "via_point"
+    batched = True
 
     def bind(self, model: HandModel) -> None:
         if len(self.tendon.via_points) < 2:
@@ -39,28 +40,34 @@ class ViaPointRoute(TendonRoute):
     def joints(self) -> list[str]:
         return []
 
+    def frames(self) -> list[int]:
+        return [f for f, _ in self._points]
+
     def _segments(self, state: KinematicState) -> list[tuple[FloatArray, FloatArray]]:
         xs = [state.point(f, r) for f, r in self._points]
         js = [state.point_jacobian(f, r) for f, r in self._points]
         return [(xs[k + 1] - xs[k], js[k + 1] - js[k]) for k in range(len(xs) - 1)]
 
-    def length(self, state: KinematicState) -> float:
+    def length(self, state: KinematicState) -> FloatArray:
         xs = [state.point(f, r) for f, r in self._points]
-        return float(sum(np.linalg.norm(xs[k + 1] - xs[k]) for k in range(len(xs) - 1)))
+        return np.asarray(
+            sum(np.linalg.norm(xs[k + 1] - xs[k], axis=-1) for k in range(len(xs) - 1))
+        )
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        grad = np.zeros(state.nv)
+        grad = np.zeros((*state.shape, state.nv))
         for d, jd in self._segments(state):
-            grad += jd.T @ (d / np.linalg.norm(d))
+            u = d / np.linalg.norm(d, axis=-1, keepdims=True)
+            grad += np.einsum("...ka,...k->...a", jd, u)
         return grad
 
-    def curvature(self, state: KinematicState, mu: float) -> FloatArray:
-        out = np.zeros((state.nv, state.nv))
+    def curvature(self, state: KinematicState, mu: float | FloatArray) -> FloatArray:
+        out = np.zeros((*state.shape, state.nv, state.nv))
         hs = [state.point_hessian(f, r) for f, r in self._points]
         for k, (d, jd) in enumerate(self._segments(state)):
-            ell = float(np.linalg.norm(d))
-            u = d / ell
-            proj = np.eye(3) - np.outer(u, u)
-            out += jd.T @ proj @ jd / ell
-            out += np.einsum("k,kab->ab", u, hs[k + 1] - hs[k])
-        return mu * 0.5 * (out + out.T)
+            ell = np.linalg.norm(d, axis=-1)
+            u = d / ell[..., None]
+            proj = np.eye(3) - u[..., :, None] * u[..., None, :]
+            out += np.swapaxes(jd, -1, -2) @ proj @ jd / ell[..., None, None]
+            out += np.einsum("...k,...kab->...ab", u, hs[k + 1] - hs[k])
+        return np.asarray(mu)[..., None, None] * 0.5 * (out + np.swapaxes(out, -1, -2))
