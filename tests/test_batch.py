@@ -1,0 +1,82 @@
+"""A batch of configurations gives, row by row, what each configuration gives alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import planar_grasp
+
+import underact
+from underact.grasp import Grasp
+
+
+def _grasp(hand: str, contact: str, diameter: str = "25mm") -> Grasp:
+    if hand == "test-pinch":
+        g = planar_grasp(contact)
+    else:
+        shape = underact.parse_object(f"cylinder:diameter={diameter}")
+        g = underact.Grasp(underact.load_hand(hand), shape, contact)
+    g.assemble()  # sets the contact references
+    return g
+
+
+def _batch(g: Grasp, rng: np.random.Generator, n: int = 4) -> np.ndarray:
+    q0 = g.close_contacts(slide=False).q
+    return np.array([g.integrate(q0, 0.02 * rng.standard_normal(g.nv)) for _ in range(n)])
+
+
+@pytest.mark.parametrize(
+    ("hand", "contact"),
+    [("ihy-pinch", "rolling"), ("test-pinch", "no-slide"), ("ihy-via-tendon", "rolling")],
+)
+def test_batch_rows_equal_single_states(hand: str, contact: str, rng: np.random.Generator) -> None:
+    g = _grasp(hand, contact)
+    assert g.batched
+    qs = _batch(g, rng)
+    lam = rng.standard_normal((len(qs), g.n_contact_rows))
+    mu = rng.standard_normal((len(qs), len(g.tendons)))
+    batch = g.state(qs)
+    assert batch.shape == (len(qs),)
+
+    def evaluate(state, lam_k, mu_k):  # type: ignore[no-untyped-def]
+        forces = [
+            c.force_components(state, lam_k[..., 3 * i : 3 * i + 3])
+            for i, c in enumerate(g.contacts)
+        ]
+        return [
+            g.contact_residual(state),
+            g.contact_jacobian(state),
+            g.contact_curvature(state, lam_k),
+            g.tendon_lengths(state),
+            g.actuation_jacobian(state),
+            g.tendon_curvature(state, mu_k),
+            np.asarray(g.energy(state.q)),
+            g.energy_gradient(state.q),
+            g.energy_hessian(state.q),
+            *forces,
+        ]
+
+    together = evaluate(batch, lam, mu)
+    for k, q in enumerate(qs):
+        alone = evaluate(g.state(q), lam[k], mu[k])
+        for a, b in zip(together, alone, strict=True):
+            assert a[k].shape == b.shape
+            np.testing.assert_allclose(a[k], b, rtol=1e-12, atol=1e-14)
+
+
+def test_batch_integrate_and_difference_by_rows(rng: np.random.Generator) -> None:
+    g = _grasp("ihy-pinch", "rolling")
+    qs = _batch(g, rng)
+    dq = 1e-3 * rng.standard_normal((len(qs), g.nv))
+    moved = g.integrate(qs, dq)
+    for k in range(len(qs)):
+        np.testing.assert_array_equal(moved[k], g.integrate(qs[k], dq[k]))
+    np.testing.assert_allclose(g.difference(qs, moved), dq, atol=1e-15)
+
+
+def test_batch_state_refuses_a_frame_it_did_not_evaluate(rng: np.random.Generator) -> None:
+    g = _grasp("ihy-pinch", "rolling")
+    batch = g.state(_batch(g, rng, 2))
+    missing = next(f for f in range(g.hand.pin_model.nframes) if f not in g.frames)
+    with pytest.raises(KeyError, match="not evaluated in this batch"):
+        batch.jacobian(missing)
