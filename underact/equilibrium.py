@@ -376,6 +376,295 @@ def solve_equilibrium(problem: EquilibriumProblem) -> Equilibrium:
     )
 
 
+@dataclass(frozen=True)
+class BatchSolution:
+    """One problem of :func:`solve_equilibria` solved on the batch's fast path, with what the
+    stability judgement needs, evaluated at the solution with its multipliers.
+
+    Attributes:
+        equilibrium: The result (as :func:`solve_equilibrium` would give it).
+        pseudo_stiffness: ``S`` (eq. 7), symmetrised.
+        jacobian: ``[Ω; A]``.
+        forces: Each contact's ``force_components`` (normal, tangential) [N].
+    """
+
+    equilibrium: Equilibrium
+    pseudo_stiffness: FloatArray
+    jacobian: FloatArray
+    forces: tuple[FloatArray, ...]
+
+
+def solve_equilibria(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
+    """Solve several problems of one grasp together; each result is what
+    :func:`solve_equilibrium` gives for that problem.
+
+    See :func:`solve_batch`, which also returns what a stability judgement needs.
+    """
+    return [r.equilibrium if isinstance(r, BatchSolution) else r for r in solve_batch(problems)]
+
+
+def solve_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution | Equilibrium]:
+    """Solve problems of one grasp as a batch: Newton–KKT steps vectorised over the batch.
+
+    The fast path takes the same steps as :func:`solve_equilibrium` wherever that solver's
+    step is one exact KKT solve inside the limits, fully accepted by the line search, with a
+    positive definite reduced Hessian — the usual case for warm-started map nodes. A problem
+    that leaves this path (a limit reached, a step cut by the line search, a convexity shift,
+    too many iterations, a singular KKT matrix) is solved again on its own by
+    :func:`solve_equilibrium` from its guess, so results never depend on the batching.
+
+    The batch path needs every contact, tendon and joint model of the grasp to be batched
+    (:attr:`Grasp.batched`), one grasp, wrench and settings, and no held coordinates;
+    otherwise every problem is solved on its own.
+
+    Returns, per problem, a :class:`BatchSolution` (fast path, converged) or the
+    :class:`Equilibrium` of :func:`solve_equilibrium`.
+    """
+    if not problems:
+        return []
+    first = problems[0]
+    uniform = all(
+        p.grasp is first.grasp
+        and not p.fixed
+        and p.use_contacts
+        and p.settings == first.settings
+        and np.array_equal(p.wrench, first.wrench)
+        for p in problems
+    )
+    out: list[BatchSolution | Equilibrium | None] = [None] * len(problems)
+    if uniform and first.grasp.batched:
+        out[:] = _newton_batch(problems)
+    return [
+        r if r is not None else solve_equilibrium(p) for r, p in zip(out, problems, strict=True)
+    ]
+
+
+#: Newton iterations on the batch's fast path before a problem is handed to the full SQP.
+_FAST_ITERATIONS = 8
+
+
+def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution | None]:
+    """The fast path of :func:`solve_batch`; ``None`` where a problem left it."""
+    first = problems[0]
+    g, s = first.grasp, first.settings
+    n_batch, nv = len(problems), g.nv
+    m_c = g.n_contact_rows
+    batch = replace(
+        first,
+        alpha=np.array([p.alpha for p in problems]),
+        guess=np.array([p.guess for p in problems]),
+    )
+    lo_all, hi_all = g.limits()
+    finite_lo, finite_hi = np.isfinite(lo_all), np.isfinite(hi_all)
+    zero = g.initial_guess_zero()
+    out: list[BatchSolution | None] = [None] * n_batch
+
+    rows = np.arange(n_batch)  # problems still on the fast path
+    alpha = batch.alpha
+    q = batch.guess.copy()
+    state = g.state(q)
+    c, jac = replace(batch, alpha=alpha).constraints(state)
+    grad = batch.energy_gradient(state)
+    gram = jac @ np.swapaxes(jac, -1, -2)
+    try:  # least-squares multipliers, as the single solver starts
+        y = -np.linalg.solve(gram, (jac @ grad[..., None]))[..., 0]
+    except np.linalg.LinAlgError:
+        return out
+    rho = np.ones(n_batch)
+    z = np.zeros((n_batch, nv))  # limit multipliers
+    for iteration in range(_FAST_ITERATIONS + 1):
+        problem = replace(batch, alpha=alpha)
+        jac_t = np.swapaxes(jac, -1, -2)
+        stat = np.max(np.abs(grad + (jac_t @ y[..., None])[..., 0] + z), axis=-1)
+        violation = np.max(np.abs(c), axis=-1)
+        converged = (stat <= s.stationarity_tol) & (violation <= s.constraint_tol)
+        lag = problem.lagrangian_hessian(state, y[:, :m_c], y[:, m_c:])
+        lag = 0.5 * (lag + np.swapaxes(lag, -1, -2))
+        if converged.any():
+            energy = problem.energy(q, state)
+            forces = [
+                np.asarray(c_.force_components(state, y[:, k : k + c_.rows]))
+                for c_, k in zip(g.contacts, _row_starts(g), strict=True)
+            ]
+            x = g.difference(zero, q)
+            at_lo = finite_lo & (x <= lo_all + 1e-9)
+            at_hi = finite_hi & (x >= hi_all - 1e-9)
+            for i in np.flatnonzero(converged):
+                active = tuple(
+                    f"{label} {'lower' if at_lo[i, j] else 'upper'}"
+                    for j, label in enumerate(g.labels)
+                    if at_lo[i, j] or at_hi[i, j]
+                )
+                eq = Equilibrium(
+                    q=q[i].copy(),
+                    lam=y[i, :m_c].copy(),
+                    mu=y[i, m_c:].copy(),
+                    limit_forces=z[i].copy(),
+                    active_limits=active,
+                    converged=True,
+                    status="converged",
+                    reason="stationarity and constraints within tolerance",
+                    iterations=iteration,
+                    stationarity=float(stat[i]),
+                    constraint_violation=float(violation[i]),
+                    energy=float(energy[i]),
+                    problem=problems[rows[i]],
+                )
+                out[rows[i]] = BatchSolution(
+                    eq, lag[i], jac[i].copy(), tuple(f[i].copy() for f in forces)
+                )
+        going = ~converged
+        if iteration == _FAST_ITERATIONS or not going.any():
+            break
+        # one exact KKT step for every problem still going
+        W, J, gr, cc = lag[going], jac[going], grad[going], c[going]
+        nj = J.shape[1]
+        if nv > nj:  # the reduced Hessian must be positive definite (no convexity shift)
+            basis = np.swapaxes(np.linalg.svd(J, full_matrices=True)[2][:, nj:, :], -1, -2)
+            reduced = np.swapaxes(basis, -1, -2) @ W @ basis
+            ok = np.linalg.eigvalsh(reduced)[:, 0] >= s.curvature_floor
+        else:
+            ok = np.ones(len(W), dtype=bool)
+        kkt = np.zeros((len(W), nv + nj, nv + nj))
+        kkt[:, :nv, :nv] = W
+        kkt[:, :nv, nv:] = np.swapaxes(J, -1, -2)
+        kkt[:, nv:, :nv] = J
+        rhs = np.concatenate([-gr, -cc], axis=-1)
+        try:
+            sol = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            break  # a singular KKT matrix in the batch: the single solver takes them all
+        residual = np.max(np.abs((kkt @ sol[..., None])[..., 0] - rhs), axis=-1)
+        ok &= np.all(np.isfinite(sol), axis=-1)
+        ok &= residual <= 1e-9 * (1.0 + np.max(np.abs(rhs), axis=-1))
+        d, y_new = sol[:, :nv], sol[:, nv:]
+        x = g.difference(zero, q[going])
+        lo = np.minimum(np.where(finite_lo, lo_all - x, -_BIG), 0.0)
+        hi = np.maximum(np.where(finite_hi, hi_all - x, _BIG), 0.0)
+        z_new = np.zeros_like(d)
+        outside = ok & ~(np.all(d >= lo - 1e-12, axis=-1) & np.all(d <= hi + 1e-12, axis=-1))
+        if outside.any():  # the step with its active limits, as the single solver's polish
+            d_box, y_box, z_box, solved = _box_step(
+                W[outside],
+                gr[outside],
+                J[outside],
+                cc[outside],
+                lo[outside],
+                hi[outside],
+                d[outside],
+            )
+            d[outside], y_new[outside], z_new[outside] = d_box, y_box, z_box
+            ok[outside] = solved
+        ok &= np.max(np.abs(d), axis=-1) <= s.max_step  # a full step (no shortening)
+        # ℓ1 merit: the full step must be accepted, as the single solver's line search would
+        r = np.maximum(rho[going], 2.0 * np.max(np.abs(y_new), axis=-1))
+        sum_c = np.sum(np.abs(cc), axis=-1)
+        phi0 = np.asarray(problem.energy(q, state))[going] + r * sum_c
+        slope = np.sum(gr * d, axis=-1) - r * sum_c
+        keep = np.flatnonzero(going)[ok]  # positions among the rows still on the fast path
+        if keep.size == 0:
+            break
+        d, y_new, z_new, r = d[ok], y_new[ok], z_new[ok], r[ok]
+        q_try = g.integrate(q[keep], d)
+        alpha_try = alpha[keep]
+        trial = g.state(q_try)
+        p_try = replace(batch, alpha=alpha_try)
+        c_try = p_try.constraint_residual(trial)
+        phi = np.asarray(p_try.energy(q_try, trial)) + r * np.sum(np.abs(c_try), axis=-1)
+        noise = 1e-13 * (1.0 + np.abs(phi0[ok]))
+        accepted = (phi <= phi0[ok] + s.armijo * np.minimum(slope[ok], 0.0) + noise) | (
+            np.max(np.abs(d), axis=-1) < 1e-14
+        )
+        if not accepted.any():
+            break
+        if not accepted.all():  # the rejected ones leave; the trial state is re-evaluated
+            keep, q_try, alpha_try = keep[accepted], q_try[accepted], alpha_try[accepted]
+            trial = g.state(q_try)
+        rows = rows[keep]
+        q, alpha, rho, y, z = q_try, alpha_try, r[accepted], y_new[accepted], z_new[accepted]
+        state = trial
+        problem = replace(batch, alpha=alpha)
+        c, jac = problem.constraints(state)
+        grad = problem.energy_gradient(state)
+    return out
+
+
+def _box_step(
+    W: FloatArray,
+    g: FloatArray,
+    J: FloatArray,
+    c: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    d0: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The QP step ``min ½dᵀWd + gᵀd, J d = −c, lo ≤ d ≤ hi`` for a batch, by active sets.
+
+    Starting from the limits the unconstrained step ``d0`` crosses, each pass solves the KKT
+    system with the active coordinates held at their bounds, then adds the limits the step
+    still crosses and frees those whose multiplier has the wrong sign (``z ≥ 0`` at an upper
+    bound, ``≤ 0`` at a lower one, as in :func:`_solve_step`). With ``W`` positive definite on
+    ``null(J)`` the QP's solution is unique, so where this converges it is the step the single
+    solver takes; ``solved`` is false where it does not (that problem leaves the fast path).
+    """
+    n_batch, n = W.shape[0], W.shape[1]
+    m = J.shape[1]
+    tol = 1e-12
+    at_lo, at_hi = d0 < lo - tol, d0 > hi + tol
+    kkt = np.zeros((n_batch, n + m, n + m))
+    kkt[:, :n, :n] = W
+    kkt[:, :n, n:] = np.swapaxes(J, -1, -2)
+    kkt[:, n:, :n] = J
+    base_rhs = np.concatenate([-g, -c], axis=-1)
+    diagonal = np.arange(n)
+    done = np.zeros(n_batch, dtype=bool)
+    d, y, z = d0, np.zeros((n_batch, m)), np.zeros((n_batch, n))
+    for _ in range(n + 1):
+        fixed = at_lo | at_hi
+        values = np.where(at_hi, hi, np.where(at_lo, lo, 0.0))
+        # hold d_i = value_i: move its column to the right-hand side, replace its row by e_i
+        rhs = base_rhs - (kkt[:, :, :n] @ values[..., None])[..., 0]
+        held = np.concatenate([fixed, np.zeros((n_batch, m), dtype=bool)], axis=-1)
+        reduced = np.where(held[:, :, None] | held[:, None, :], 0.0, kkt)
+        reduced[:, diagonal, diagonal] += fixed
+        rhs = np.where(held, np.concatenate([values, np.zeros((n_batch, m))], axis=-1), rhs)
+        try:
+            sol = np.linalg.solve(reduced, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return d, y, z, np.zeros(n_batch, dtype=bool)
+        d, y = sol[:, :n], sol[:, n:]
+        stationarity = (
+            (W @ d[..., None])[..., 0] + g + (np.swapaxes(J, -1, -2) @ y[..., None])[..., 0]
+        )
+        z = np.where(fixed, -stationarity, 0.0)
+        cross_lo, cross_hi = ~fixed & (d < lo - tol), ~fixed & (d > hi + tol)
+        wrong_hi, wrong_lo = at_hi & (z < -1e-10), at_lo & (z > 1e-10)
+        done = ~np.any(cross_lo | cross_hi | wrong_hi | wrong_lo, axis=-1)
+        if done.all():
+            break
+        at_lo = (at_lo & ~wrong_lo) | cross_lo
+        at_hi = (at_hi & ~wrong_hi) | cross_hi
+    residual = np.max(
+        np.abs(
+            (kkt @ sol[..., None])[..., 0]
+            - base_rhs
+            + np.concatenate([z, np.zeros((n_batch, m))], axis=-1)
+        ),
+        axis=-1,
+    )
+    solved = done & np.all(np.isfinite(sol), axis=-1)
+    solved &= residual <= 1e-9 * (1.0 + np.max(np.abs(base_rhs), axis=-1))
+    return d, y, z, solved
+
+
+def _row_starts(g: Grasp) -> list[int]:
+    starts, k = [], 0
+    for contact in g.contacts:
+        starts.append(k)
+        k += contact.rows
+    return starts
+
+
 @dataclass
 class _Step:
     """An SQP step: ``d``, equality multipliers ``y``, box multipliers ``z``, the constraint
@@ -585,6 +874,7 @@ def require_converged(result: Equilibrium) -> Equilibrium:
 
 
 __all__ = [
+    "BatchSolution",
     "Equilibrium",
     "EquilibriumNotFound",
     "EquilibriumProblem",
@@ -592,5 +882,7 @@ __all__ = [
     "build_equilibrium",
     "replace",
     "require_converged",
+    "solve_batch",
+    "solve_equilibria",
     "solve_equilibrium",
 ]

@@ -226,6 +226,8 @@ class KinematicState:
 
     def point_hessian(self, frame_id: int, local: FloatArray) -> FloatArray:
         """Symmetrised ``∂²x/∂q∂q`` of a point fixed in the frame, shape ``(..., 3, nv, nv)``."""
+        if not np.any(local):  # the frame origin
+            return _sym(self.hessian(frame_id)[..., :3, :, :])
         r = matvec(self.rotation(frame_id), local)
         return _sym(self.hessian(frame_id)[..., :3, :, :] + self._rotating_raw(frame_id, r))
 

@@ -13,10 +13,10 @@ A :class:`ReachableMap` saves to a versioned, self-describing ``.npz`` file, wri
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -26,8 +26,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.analysis.stability import analyse_stability
-from underact.equilibrium import Equilibrium, SolverSettings, build_equilibrium, solve_equilibrium
+from underact.analysis.stability import MIN_NORMAL_FORCE, RANK_RTOL, analyse_stability
+from underact.equilibrium import (
+    BatchSolution,
+    Equilibrium,
+    SolverSettings,
+    build_equilibrium,
+    solve_batch,
+    solve_equilibrium,
+)
 from underact.errors import InvalidArgumentError, UnderactError
 from underact.files import atomic_write, atomic_write_text
 from underact.grasp import Grasp
@@ -382,6 +389,100 @@ def judge(eq: Equilibrium, *, max_friction: float | None = None) -> NodeResult:
     return NodeResult(eq, reason, st.friction_cost, margin, weakest, tangent, gap)
 
 
+def judge_batch(
+    solutions: Sequence[BatchSolution | Equilibrium], *, max_friction: float | None = None
+) -> list[NodeResult]:
+    """:func:`judge` for the results of :func:`~underact.equilibrium.solve_batch`, vectorised.
+
+    Solutions of the batch's fast path with independent constraints and no active limit are
+    judged together from the pseudo-stiffness, Jacobian and forces the solver left (the same
+    conditions and thresholds as :func:`~underact.analysis.stability.analyse_stability`);
+    every other result goes through :func:`judge`.
+    """
+    out: list[NodeResult | None] = [None] * len(solutions)
+    fast = [
+        i
+        for i, r in enumerate(solutions)
+        if isinstance(r, BatchSolution) and not r.equilibrium.active_limits
+    ]
+    if fast:
+        picked = [solutions[i] for i in fast]
+        assert all(isinstance(r, BatchSolution) for r in picked)
+        batch: list[BatchSolution] = picked  # type: ignore[assignment]
+        for i, node in zip(fast, _judge_fast(batch, max_friction), strict=True):
+            out[i] = node
+    for i, r in enumerate(solutions):
+        if out[i] is None:
+            eq = r.equilibrium if isinstance(r, BatchSolution) else r
+            out[i] = judge(eq, max_friction=max_friction)
+    return [r for r in out if r is not None]
+
+
+def _judge_fast(
+    batch: Sequence[BatchSolution], max_friction: float | None
+) -> list[NodeResult | None]:
+    g = batch[0].equilibrium.problem.grasp
+    nv, n_t, m_c = g.nv, len(g.tendons), g.n_contact_rows
+    S = np.array([b.pseudo_stiffness for b in batch])
+    J = np.array([b.jacobian for b in batch])
+    q = np.array([b.equilibrium.q for b in batch])
+    m = J.shape[1]
+    _, sv, vh = np.linalg.svd(J, full_matrices=True)
+    independent = sv[:, -1] > RANK_RTOL * sv[:, 0]
+    basis = np.swapaxes(vh[:, m:, :], -1, -2)
+    reduced = np.swapaxes(basis, -1, -2) @ S @ basis
+    smallest = np.linalg.eigvalsh(reduced)[:, 0] if nv > m else np.full(len(batch), np.inf)
+    forces = [np.array([b.forces[k] for b in batch]) for k in range(len(g.contacts))]
+    if forces:
+        normal = np.stack([f[:, 0] for f in forces], axis=-1)
+        shear = np.stack([np.linalg.norm(f[:, 1:], axis=-1) for f in forces], axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(normal > 0, shear / np.where(normal > 0, normal, 1.0), np.inf)
+        weakest, friction = normal.min(axis=-1), ratio.max(axis=-1)
+    else:
+        weakest, friction = np.full(len(batch), np.inf), np.zeros(len(batch))
+    lo, hi = g.limits()
+    x = g.difference(g.initial_guess_zero(), q)
+    within = np.min(np.minimum(x - lo, hi - x), axis=-1) >= -1e-9  # inf where unlimited
+    reasons = np.full(len(batch), "", dtype=object)
+    reasons[~within] = "limit"
+    if max_friction is not None:
+        reasons[(reasons == "") & ~(friction <= max_friction)] = "friction"
+    reasons[~(weakest > MIN_NORMAL_FORCE)] = "normal force lost"
+    reasons[~(smallest > 0.0)] = "unstable"
+    stable = np.flatnonzero(reasons == "")
+    tangents = np.full((len(batch), nv, n_t), np.nan)
+    if stable.size:
+        kkt = np.zeros((stable.size, nv + m, nv + m))
+        kkt[:, :nv, :nv] = S[stable]
+        kkt[:, :nv, nv:] = np.swapaxes(J[stable], -1, -2)
+        kkt[:, nv:, :nv] = J[stable]
+        rhs = np.zeros((nv + m, n_t))
+        rhs[nv + m_c + np.arange(n_t), np.arange(n_t)] = 1.0
+        # (singular: no predictor for these nodes; their children start from the parent)
+        with contextlib.suppress(np.linalg.LinAlgError):
+            tangents[stable] = np.linalg.solve(kkt, rhs)[:, :nv]
+    out: list[NodeResult | None] = []
+    for i, b in enumerate(batch):
+        if not independent[i]:
+            out.append(None)  # dependent constraints: the full analysis says how
+            continue
+        gap = g.hand.finger_clearance(g.to_pinocchio(b.equilibrium.q))
+        tangent = tangents[i] if reasons[i] == "" and np.all(np.isfinite(tangents[i])) else None
+        out.append(
+            NodeResult(
+                b.equilibrium,
+                str(reasons[i]),
+                float(friction[i]),
+                float(smallest[i]),
+                float(weakest[i]),
+                tangent,
+                gap[0] if gap is not None else float("nan"),
+            )
+        )
+    return out
+
+
 def _check_friction(max_friction: float | None) -> None:
     if max_friction is not None and not max_friction >= 0.0:
         raise InvalidArgumentError(
@@ -431,67 +532,66 @@ def map_manifold(
         )
     n_t = len(grasp.tendons)
     alpha0 = np.asarray(root.problem.alpha, dtype=float)
+    settings = settings or root.settings
     started = time.perf_counter()
-    records: list[NodeResult] = []
-    grid: list[tuple[int, ...]] = []
-    parents: list[int] = []
+    table = _NodeTable(grasp)
     origin = (0,) * n_t
     seen = {origin}
     lo_q, hi_q = grasp.limits()
     zero = grasp.initial_guess_zero()
-    queue: deque[tuple[tuple[int, ...], int]] = deque()
     first = judge(root, max_friction=max_friction)
-    records.append(first)
-    grid.append(origin)
-    parents.append(-1)
+    table.add(origin, -1, first)
+    # Level by level: the stable nodes of one level queue the next, which is solved as one
+    # batch. Visiting order and parents are those of a node-by-node breadth-first search.
+    frontier: list[tuple[tuple[int, ...], int, FloatArray, FloatArray | None]] = []
     if first.reason == "":
-        queue.append((origin, 0))
-    while queue and len(records) < max_nodes:
-        cell, k = queue.popleft()
-        parent_q = records[k].equilibrium.q
-        tangent = records[k].dq_dalpha
-        for i in range(n_t):
-            for sign in (1, -1):
-                n = list(cell)
-                n[i] += sign
-                nb = tuple(n)
-                if nb in seen or not lo_k <= nb[i] <= hi_k or len(records) >= max_nodes:
-                    continue
-                seen.add(nb)
-                # first-order predictor from the parent, q ⊕ (∂q/∂α) δα, unless it crosses
-                # a limit (the tangent is not valid past one: it could land on another branch)
-                guess = parent_q
-                if tangent is not None:
-                    predicted = grasp.integrate(parent_q, tangent[:, i] * (sign * step))
-                    x = grasp.difference(zero, predicted)
-                    if np.all(x >= lo_q) and np.all(x <= hi_q):  # no limit crossed
-                        guess = predicted
-                problem = build_equilibrium(
-                    grasp,
-                    alpha0 + step * np.array(nb),
-                    guess=guess,
-                    wrench=root.problem.wrench,
-                    settings=settings or root.settings,
-                )
-                node = judge(solve_equilibrium(problem), max_friction=max_friction)
-                records.append(node)
-                grid.append(nb)
-                parents.append(k)
-                if node.reason == "":
-                    queue.append((nb, len(records) - 1))
-                if progress is not None:
-                    progress(len(records), len(queue))
+        frontier.append((origin, 0, root.q, first.dq_dalpha))
+    while frontier and len(table) < max_nodes:
+        cells: list[tuple[int, ...]] = []
+        parents: list[int] = []
+        problems = []
+        for cell, k, parent_q, tangent in frontier:
+            for i in range(n_t):
+                for sign in (1, -1):
+                    n = list(cell)
+                    n[i] += sign
+                    nb = tuple(n)
+                    if (
+                        nb in seen
+                        or not lo_k <= nb[i] <= hi_k
+                        or len(table) + len(cells) >= max_nodes
+                    ):
+                        continue
+                    seen.add(nb)
+                    # first-order predictor from the parent, q ⊕ (∂q/∂α) δα, unless it
+                    # crosses a limit (the tangent is not valid past one: it could land on
+                    # another branch)
+                    guess = parent_q
+                    if tangent is not None:
+                        predicted = grasp.integrate(parent_q, tangent[:, i] * (sign * step))
+                        x = grasp.difference(zero, predicted)
+                        if np.all(x >= lo_q) and np.all(x <= hi_q):  # no limit crossed
+                            guess = predicted
+                    cells.append(nb)
+                    parents.append(k)
+                    problems.append(
+                        build_equilibrium(
+                            grasp,
+                            alpha0 + step * np.array(nb),
+                            guess=guess,
+                            wrench=root.problem.wrench,
+                            settings=settings,
+                        )
+                    )
+        nodes = judge_batch(solve_batch(problems), max_friction=max_friction)
+        frontier = []
+        for nb, k, node in zip(cells, parents, nodes, strict=True):
+            index = table.add(nb, k, node)
+            if node.reason == "":
+                frontier.append((nb, index, node.equilibrium.q, node.dq_dalpha))
+        if progress is not None:
+            progress(len(table), len(frontier))
     seconds = time.perf_counter() - started
-    m_c = grasp.n_contact_rows
-    q = np.array(
-        [r.equilibrium.q if r.equilibrium.converged else np.full(grasp.nq, np.nan) for r in records]
-    )
-    lam = np.array(
-        [r.equilibrium.lam if r.equilibrium.converged else np.full(m_c, np.nan) for r in records]
-    ).reshape(len(records), m_c)
-    mu = np.array(
-        [r.equilibrium.mu if r.equilibrium.converged else np.full(n_t, np.nan) for r in records]
-    ).reshape(len(records), n_t)
     info = {
         "hand": grasp.hand.description.name,
         "hand_file": str(grasp.hand.description.urdf_path),
@@ -506,7 +606,7 @@ def map_manifold(
             "max_friction": max_friction,
             "alpha_range": list(alpha_range),
             "max_nodes": max_nodes,
-            "solver": (settings or root.settings).__dict__,
+            "solver": settings.__dict__,
         },
         "versions": package_versions(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -514,21 +614,60 @@ def map_manifold(
         "units": {"alpha": "m", "q": "SI (m, rad)", "mu": "N", "lam": "N"},
         **(meta or {}),
     }
-    return ReachableMap(
-        meta=info,
-        alpha0=alpha0,
-        step=step,
-        grid=np.array(grid, dtype=np.int64).reshape(-1, n_t),
-        q=q,
-        lam=lam,
-        mu=mu,
-        friction=np.array([r.friction for r in records]),
-        margin=np.array([r.margin for r in records]),
-        min_normal=np.array([r.min_normal for r in records]),
-        parent=np.array(parents, dtype=np.int64),
-        reason=np.array([r.reason for r in records], dtype="U32"),
-        clearance=np.array([r.clearance for r in records]),
-    )
+    return table.to_map(info, alpha0, step)
+
+
+class _NodeTable:
+    """The visited nodes, stored as rows of numbers (no solver objects are kept)."""
+
+    def __init__(self, grasp: Grasp) -> None:
+        self.grasp = grasp
+        self.grid: list[tuple[int, ...]] = []
+        self.parent: list[int] = []
+        self.q: list[FloatArray] = []
+        self.lam: list[FloatArray] = []
+        self.mu: list[FloatArray] = []
+        self.scalars: list[tuple[float, float, float, float]] = []
+        self.reason: list[str] = []
+
+    def __len__(self) -> int:
+        return len(self.grid)
+
+    def add(self, cell: tuple[int, ...], parent: int, node: NodeResult) -> int:
+        eq = node.equilibrium
+        g = self.grasp
+        self.grid.append(cell)
+        self.parent.append(parent)
+        if eq.converged:
+            self.q.append(eq.q)
+            self.lam.append(eq.lam)
+            self.mu.append(eq.mu)
+        else:
+            self.q.append(np.full(g.nq, np.nan))
+            self.lam.append(np.full(g.n_contact_rows, np.nan))
+            self.mu.append(np.full(len(g.tendons), np.nan))
+        self.scalars.append((node.friction, node.margin, node.min_normal, node.clearance))
+        self.reason.append(node.reason)
+        return len(self.grid) - 1
+
+    def to_map(self, meta: dict[str, Any], alpha0: FloatArray, step: float) -> ReachableMap:
+        n, g = len(self.grid), self.grasp
+        scalars = np.array(self.scalars, dtype=float).reshape(n, 4)
+        return ReachableMap(
+            meta=meta,
+            alpha0=alpha0,
+            step=step,
+            grid=np.array(self.grid, dtype=np.int64).reshape(n, len(g.tendons)),
+            q=np.array(self.q).reshape(n, g.nq),
+            lam=np.array(self.lam).reshape(n, g.n_contact_rows),
+            mu=np.array(self.mu).reshape(n, len(g.tendons)),
+            friction=scalars[:, 0],
+            margin=scalars[:, 1],
+            min_normal=scalars[:, 2],
+            parent=np.array(self.parent, dtype=np.int64),
+            reason=np.array(self.reason, dtype="U32"),
+            clearance=scalars[:, 3],
+        )
 
 
 @dataclass

@@ -50,41 +50,63 @@ class PlanarDiscContact(ContactModel):
     def _s_index(self) -> int | None:
         return self.param_index if self.n_params else None
 
+    # The geometry of one state is computed once, with second derivatives when the state has
+    # them, and shared by the residual, Jacobian and curvature (and, for the object, by every
+    # contact of the grasp).
+    def _pad_geometry(
+        self, state: KinematicState
+    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray | None], ...]:
+        """Pad point and pad normal, each with its first and second derivatives."""
+        key = (id(self), "pad")
+        out = state.memo.get(key)
+        if out is None:
+            second = state.order >= 2
+            s, index = self._s(state), self._s_index()
+            out = (
+                pad_point_derivatives(state, self.pad_frame, self.curve, s, index, second=second),
+                pad_normal_derivatives(state, self.pad_frame, self.curve, s, index, second=second),
+            )
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
+
+    def _object_geometry(
+        self, state: KinematicState
+    ) -> tuple[
+        FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
+    ]:
+        """Object centre ``c`` and angle ``ψ`` (of its x axis about z), with derivatives."""
+        key = ("planar object", self.object_frame)
+        out = state.memo.get(key)
+        if out is None:
+            f, second = self.object_frame, state.order >= 2
+            origin, ex = np.zeros(3), np.array([1.0, 0.0, 0.0])
+            c = state.position(f)
+            jc = state.point_jacobian(f, origin)
+            hc = state.point_hessian(f, origin) if second else None
+            ho = state.vector_hessian(f, ex) if second else None
+            psi = angle_derivatives(state.vector(f, ex), state.vector_jacobian(f, ex), ho)
+            out = (c, jc, hc, *psi)
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
+
     def _position_rows(
         self, state: KinematicState, second: bool = True
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        full = state.memo.get((id(self), "position", True))
-        if full is not None:
-            return full  # type: ignore[return-value]
-        if not second:
-            first = state.memo.get((id(self), "position", False))
-            if first is not None:
-                return first  # type: ignore[return-value]
-        out = self._compute_position_rows(state, second)
-        state.memo[(id(self), "position", second and out[2] is not None)] = out
-        return out
-
-    def _compute_position_rows(
-        self, state: KinematicState, second: bool
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        s = self._s(state)
-        R = self.obj.radius
-        index = self._s_index()
-        p, jp, hp = pad_point_derivatives(
-            state, self.pad_frame, self.curve, s, index, second=second
-        )
-        n, jn, hn = pad_normal_derivatives(
-            state, self.pad_frame, self.curve, s, index, second=second
-        )
-        c = state.position(self.object_frame)
-        jc = state.point_jacobian(self.object_frame, np.zeros(3))
-        value = (c - p - R * n)[..., :2]
-        jac = (jc - jp - R * jn)[..., :2, :]
-        hess = None
-        if hp is not None and hn is not None:
-            hc = state.point_hessian(self.object_frame, np.zeros(3))
-            hess = (hc - hp - R * hn)[..., :2, :, :]
-        return value, jac, hess
+        """``c − p − R n`` (x, y) with derivatives (second ones when the state has them)."""
+        key = (id(self), "position")
+        out = state.memo.get(key)
+        if out is None:
+            (p, jp, hp), (n, jn, hn) = self._pad_geometry(state)
+            c, jc, hc, *_ = self._object_geometry(state)
+            R = self.obj.radius
+            value = (c - p - R * n)[..., :2]
+            jac = (jc - jp - R * jn)[..., :2, :]
+            hess = None
+            if hp is not None and hn is not None and hc is not None:
+                hess = (hc - hp - R * hn)[..., :2, :, :]
+            out = (value, jac, hess)
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
 
     def _angles(
         self, state: KinematicState, second: bool = True
@@ -92,33 +114,13 @@ class PlanarDiscContact(ContactModel):
         FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
     ]:
         """``γ`` (pad normal) and ``ψ`` (object x axis) about z, with derivatives."""
-        full = state.memo.get((id(self), "angles", True))
-        if full is not None:
-            return full  # type: ignore[return-value]
-        if not second:
-            first = state.memo.get((id(self), "angles", False))
-            if first is not None:
-                return first  # type: ignore[return-value]
-        out = self._compute_angles(state, second)
-        state.memo[(id(self), "angles", second and out[2] is not None)] = out
-        return out
-
-    def _compute_angles(
-        self, state: KinematicState, second: bool
-    ) -> tuple[
-        FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
-    ]:
-        s = self._s(state)
-        n, jn, hn = pad_normal_derivatives(
-            state, self.pad_frame, self.curve, s, self._s_index(), second=second
-        )
-        gamma, jg, hg = angle_derivatives(n, jn, hn)
-        ex = np.array([1.0, 0.0, 0.0])
-        o = state.vector(self.object_frame, ex)
-        jo = state.vector_jacobian(self.object_frame, ex)
-        ho = state.vector_hessian(self.object_frame, ex) if second and state.order >= 2 else None
-        psi, jpsi, hpsi = angle_derivatives(o, jo, ho)
-        return gamma, jg, hg, psi, jpsi, hpsi
+        key = (id(self), "angles")
+        out = state.memo.get(key)
+        if out is None:
+            _, (n, jn, hn) = self._pad_geometry(state)
+            out = (*angle_derivatives(n, jn, hn), *self._object_geometry(state)[3:])
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
 
     def set_reference(self, state: KinematicState) -> None:
         s = float(self._s(state))

@@ -28,6 +28,11 @@ from underact.plugins.contacts.base import ContactForce
 
 FloatArray = NDArray[np.float64]
 
+#: Normal force [N] a contact must exceed to count as pushing (see :func:`analyse_stability`).
+MIN_NORMAL_FORCE = 1e-6
+#: Singular values of ``J`` below this fraction of the largest count as zero.
+RANK_RTOL = 1e-9
+
 
 @dataclass(frozen=True)
 class Condition:
@@ -137,8 +142,8 @@ def active_constraints(
 def analyse_stability(
     eq: Equilibrium,
     *,
-    min_normal_force: float = 1e-6,
-    rank_rtol: float = 1e-9,
+    min_normal_force: float = MIN_NORMAL_FORCE,
+    rank_rtol: float = RANK_RTOL,
     check_clearance: bool = True,
 ) -> Stability:
     """Evaluate the conditions of METHOD §5 at the equilibrium ``eq``.
