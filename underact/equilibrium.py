@@ -467,7 +467,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
     grad = batch.energy_gradient(state)
     gram = jac @ np.swapaxes(jac, -1, -2)
     try:  # least-squares multipliers, as the single solver starts
-        y = -np.linalg.solve(gram, (jac @ grad[..., None]))[..., 0]
+        y = np.asarray(-np.linalg.solve(gram, jac @ grad[..., None])[..., 0], dtype=np.float64)
     except np.linalg.LinAlgError:
         return out
     rho = np.ones(n_batch)
@@ -531,7 +531,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         kkt[:, nv:, :nv] = J
         rhs = np.concatenate([-gr, -cc], axis=-1)
         try:
-            sol = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+            sol: FloatArray = np.linalg.solve(kkt, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
             break  # a singular KKT matrix in the batch: the single solver takes them all
         residual = np.max(np.abs((kkt @ sol[..., None])[..., 0] - rhs), axis=-1)
@@ -629,7 +629,7 @@ def _box_step(
         reduced[:, diagonal, diagonal] += fixed
         rhs = np.where(held, np.concatenate([values, np.zeros((n_batch, m))], axis=-1), rhs)
         try:
-            sol = np.linalg.solve(reduced, rhs[..., None])[..., 0]
+            sol: FloatArray = np.linalg.solve(reduced, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
             return d, y, z, np.zeros(n_batch, dtype=bool)
         d, y = sol[:, :n], sol[:, n:]
