@@ -394,17 +394,13 @@ def judge_batch(
 ) -> list[NodeResult]:
     """:func:`judge` for the results of :func:`~underact.equilibrium.solve_batch`, vectorised.
 
-    Solutions of the batch's fast path with independent constraints and no active limit are
-    judged together from the pseudo-stiffness, Jacobian and forces the solver left (the same
-    conditions and thresholds as :func:`~underact.analysis.stability.analyse_stability`);
-    every other result goes through :func:`judge`.
+    Solutions of the batch's fast path with independent constraints are judged together from
+    the pseudo-stiffness, Jacobian and forces the solver left (the same conditions and
+    thresholds as :func:`~underact.analysis.stability.analyse_stability`, the active limits
+    joining the constraints); every other result goes through :func:`judge`.
     """
     out: list[NodeResult | None] = [None] * len(solutions)
-    fast = [
-        i
-        for i, r in enumerate(solutions)
-        if isinstance(r, BatchSolution) and not r.equilibrium.active_limits
-    ]
+    fast = [i for i, r in enumerate(solutions) if isinstance(r, BatchSolution)]
     if fast:
         picked = [solutions[i] for i in fast]
         assert all(isinstance(r, BatchSolution) for r in picked)
@@ -427,11 +423,20 @@ def _judge_fast(
     J = np.array([b.jacobian for b in batch])
     q = np.array([b.equilibrium.q for b in batch])
     m = J.shape[1]
-    _, sv, vh = np.linalg.svd(J, full_matrices=True)
-    independent = sv[:, -1] > RANK_RTOL * sv[:, 0]
-    basis = np.swapaxes(vh[:, m:, :], -1, -2)
-    reduced = np.swapaxes(basis, -1, -2) @ S @ basis
-    smallest = np.linalg.eigvalsh(reduced)[:, 0] if nv > m else np.full(len(batch), np.inf)
+    # the active constraints [Ω; A; E] (E: rows of the active limits), grouped by their number
+    index = {label: i for i, label in enumerate(g.labels)}
+    held = [[index[t.rpartition(" ")[0]] for t in b.equilibrium.active_limits] for b in batch]
+    independent = np.zeros(len(batch), dtype=bool)
+    smallest = np.full(len(batch), np.inf)
+    for k in sorted({len(h) for h in held}):
+        group = np.array([i for i, h in enumerate(held) if len(h) == k])
+        rows = J[group]
+        if k:
+            limits = np.zeros((group.size, k, nv))
+            for r, i in enumerate(group):
+                limits[r, np.arange(k), held[i]] = 1.0
+            rows = np.concatenate([rows, limits], axis=1)
+        independent[group], smallest[group] = _reduced_stiffness(S[group], rows)
     forces = [np.array([b.forces[k] for b in batch]) for k in range(len(g.contacts))]
     if forces:
         normal = np.stack([f[:, 0] for f in forces], axis=-1)
@@ -445,7 +450,7 @@ def _judge_fast(
     x = g.difference(g.initial_guess_zero(), q)
     within = np.min(np.minimum(x - lo, hi - x), axis=-1) >= -1e-9  # inf where unlimited
     reasons = np.full(len(batch), "", dtype=object)
-    reasons[~within] = "limit"
+    reasons[~within | np.array([bool(h) for h in held])] = "limit"
     if max_friction is not None:
         reasons[(reasons == "") & ~(friction <= max_friction)] = "friction"
     reasons[~(weakest > MIN_NORMAL_FORCE)] = "normal force lost"
@@ -481,6 +486,20 @@ def _judge_fast(
             )
         )
     return out
+
+
+def _reduced_stiffness(S: FloatArray, J: FloatArray) -> tuple[NDArray[np.bool_], FloatArray]:
+    """Whether the rows of each ``J`` (B, m, nv) are independent, and the smallest eigenvalue
+    of ``Zᵀ S Z`` on their null space (``inf`` when there is none)."""
+    m, nv = J.shape[1], J.shape[2]
+    if m > nv:
+        return np.zeros(len(J), dtype=bool), np.full(len(J), np.inf)
+    _, sv, vh = np.linalg.svd(J, full_matrices=True)
+    independent = sv[:, -1] > RANK_RTOL * sv[:, 0]
+    if m == nv:
+        return independent, np.full(len(J), np.inf)
+    basis = np.swapaxes(vh[:, m:, :], -1, -2)
+    return independent, np.linalg.eigvalsh(np.swapaxes(basis, -1, -2) @ S @ basis)[:, 0]
 
 
 def _check_friction(max_friction: float | None) -> None:
