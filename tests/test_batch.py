@@ -80,3 +80,24 @@ def test_batch_state_refuses_a_frame_it_did_not_evaluate(rng: np.random.Generato
     missing = next(f for f in range(g.hand.pin_model.nframes) if f not in g.frames)
     with pytest.raises(KeyError, match="not evaluated in this batch"):
         batch.jacobian(missing)
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_weighted_second_derivatives_contract_the_full_ones(
+    batched: bool, rng: np.random.Generator
+) -> None:
+    g = _grasp("ihy-pinch", "rolling")
+    qs = _batch(g, rng, 3)
+    state = g.state(qs if batched else qs[0])
+    lead = (len(qs),) if batched else ()
+    local = np.array([0.003, -0.01, 0.002])
+    w = rng.standard_normal((*lead, 3))
+    w6 = rng.standard_normal((*lead, 6))
+    for frame in g.frames:
+        full = np.einsum("...k,...kab->...ab", w6, state.hessian(frame))
+        np.testing.assert_allclose(state.weighted_hessian(frame, w6), full, atol=1e-12)
+        for point, second in ((True, state.point_hessian), (False, state.vector_hessian)):
+            got = state.weighted_second_derivative(frame, local, w, point=point)
+            sym = 0.5 * (got + np.swapaxes(got, -1, -2))
+            want = np.einsum("...k,...kab->...ab", w, second(frame, local))
+            np.testing.assert_allclose(sym, want, atol=1e-12)

@@ -41,7 +41,7 @@ class PlanarSliding(PlanarDiscContact):
         return self._position_rows(state)[1]
 
     def curvature(self, state, lam):
-        return self._contract(lam, self._position_rows(state)[2])
+        return self._contract(lam, self._position_rows(state, second=True)[2])
 '''
 
 

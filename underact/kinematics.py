@@ -117,6 +117,7 @@ class KinematicState:
         self.shape: tuple[int, ...] = tuple(np.shape(q_pin)[:-1])
         self._jac: dict[int, FloatArray] = {}
         self._hess: dict[int, FloatArray] = {}
+        self._flat: dict[int, FloatArray] = {}  # Pinocchio's Hessian buffer, (..., n, n, 6)
         self._rot: dict[int, FloatArray] = {}
         self._trans: dict[int, FloatArray] = {}
         #: Per-state scratch space for plugins: results reused by residual, Jacobian and
@@ -152,13 +153,13 @@ class KinematicState:
                 if hess is not None:
                     hess[i, k] = pin.getFrameKinematicHessian(model, data, f, _LWA)
         jac_q = jac @ self.G
-        hess_q = None if hess is None else self._GT @ _hessian_layout(hess) @ self.G
+        flat = None if hess is None else np.reshape(hess, (len(frames), n_batch, nvp, nvp, 6))
         for i, f in enumerate(frames):
             self._trans[f] = trans[i]
             self._rot[f] = rot[i]
             self._jac[f] = jac_q[i]
-            if hess_q is not None:
-                self._hess[f] = hess_q[i]
+            if flat is not None:
+                self._flat[f] = flat[i]
 
     def _missing(self, frame_id: int) -> KeyError:
         return KeyError(
@@ -206,12 +207,63 @@ class KinematicState:
             )
         hess = self._hess.get(frame_id)
         if hess is None:
-            if self.shape:
-                raise self._missing(frame_id)
-            raw = kinematic_hessian(self.model, self.data, frame_id)
-            hess = self._GT @ raw @ self.G  # (6, nv, nv): Gᵀ H_k G for each row k
+            raw = np.moveaxis(self._raw_hessian(frame_id), (-3, -2, -1), (-1, -2, -3))
+            hess = self._GT @ raw @ self.G  # (..., 6, nv, nv): Gᵀ H_k G for each row k
             self._hess[frame_id] = hess
         return hess
+
+    def _raw_hessian(self, frame_id: int) -> FloatArray:
+        """Pinocchio's kinematic Hessian buffer as ``F[..., b, a, i] = ∂J[i, a]/∂v_b``."""
+        if self.order < 2:
+            raise RuntimeError(
+                "KinematicState was evaluated with order=1; second derivatives need 2"
+            )
+        flat = self._flat.get(frame_id)
+        if flat is None:
+            if self.shape:
+                raise self._missing(frame_id)
+            raw = np.asarray(pin.getFrameKinematicHessian(self.model, self.data, frame_id, _LWA))
+            n = raw.shape[-1]
+            flat = np.reshape(raw, (n, n, 6))
+            self._flat[frame_id] = flat
+        return flat
+
+    def weighted_hessian(self, frame_id: int, weight: FloatArray) -> FloatArray:
+        """``Σ_k w_k ∂J[k, a]/∂q_b`` for a weight ``w`` (..., 6) on the ``(v; ω)`` rows,
+        shape ``(..., nv, nv)`` (not symmetrised).
+
+        Contracting before the change to grasp coordinates costs one ``(nv_pin)²`` matrix per
+        frame instead of six.
+        """
+        flat = self._raw_hessian(frame_id)
+        n = flat.shape[-2]
+        lead = flat.shape[:-3]
+        m = np.reshape(np.reshape(flat, (*lead, n * n, 6)) @ weight[..., :, None], (*lead, n, n))
+        return np.asarray(self._GT @ np.swapaxes(m, -1, -2) @ self.G)
+
+    def weighted_second_derivative(
+        self, frame_id: int, local: FloatArray, weight: FloatArray, *, point: bool
+    ) -> FloatArray:
+        r"""``Σ_k w_k ∂²x_k/∂q_a∂q_b`` of a point (``point``) or vector ``local`` fixed in the
+        frame, for a world weight ``w`` (..., 3); shape ``(..., nv, nv)``, not symmetrised.
+
+        With ``r = R·local``, ``x = o + r`` (point) or ``r`` (vector):
+
+        .. math::  w·∂_b(J_v^a + ω_a × r) = w·∂_b J_v^a + (r × w)·∂_b ω_a
+                   + ω_a·\big((ω_b × r) × w\big),
+
+        the first term only for a point. Equal to ``w`` contracted with
+        :meth:`point_hessian`/:meth:`vector_hessian` (before symmetrising), at a fraction of
+        the cost: the curvature terms of the contacts are built from it.
+        """
+        r = matvec(self.rotation(frame_id), local)
+        rw = np.cross(r, weight)
+        w6 = np.concatenate([weight if point else np.zeros_like(weight), rw], axis=-1)
+        out = self.weighted_hessian(frame_id, w6)
+        omega = self.jacobian(frame_id)[..., 3:, :]
+        x = -cross_matrix(r) @ omega  # ω_b × r
+        out += np.swapaxes(omega, -1, -2) @ (cross_matrix(weight) @ -x)  # (x_b × w) = −w × x_b
+        return out
 
     # ------------------------------------------------------------------ points and vectors
     def point(self, frame_id: int, local: FloatArray) -> FloatArray:

@@ -35,13 +35,13 @@ class PlanarNoSlide(PlanarDiscContact):
         super().set_reference(state)
 
     def residual(self, state: KinematicState) -> FloatArray:
-        return self._rows(state, self._angle_row(state, second=False))[0]
+        return self._rows(state, self._angle_row(state))[0]
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        return self._rows(state, self._angle_row(state, second=False))[1]
+        return self._rows(state, self._angle_row(state))[1]
 
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
-        return self._curvature3(state, lam, self._angle_row(state)[2])
+        return self._curvature3(state, lam, 1.0)
 
     def _moment(self, state: KinematicState, lam: FloatArray, force: FloatArray) -> float | None:
         # Torque on the object about its centre from the angle row is +λ_ang; take away the

@@ -50,17 +50,18 @@ class PlanarDiscContact(ContactModel):
     def _s_index(self) -> int | None:
         return self.param_index if self.n_params else None
 
-    # The geometry of one state is computed once, with second derivatives when the state has
-    # them, and shared by the residual, Jacobian and curvature (and, for the object, by every
-    # contact of the grasp).
+    # The geometry of one state is computed once and shared by the residual, the Jacobian and
+    # the curvature (and, for the object, by every contact of the grasp). The curvature needs
+    # no second-derivative tensors: it contracts them with the multipliers as it builds them
+    # (KinematicState.weighted_second_derivative).
     def _pad_geometry(
-        self, state: KinematicState
+        self, state: KinematicState, second: bool = False
     ) -> tuple[tuple[FloatArray, FloatArray, FloatArray | None], ...]:
-        """Pad point and pad normal, each with its first and second derivatives."""
-        key = (id(self), "pad")
+        """Pad point and pad normal, each with its first (and, if ``second``, second)
+        derivatives."""
+        key = (id(self), "pad", second)
         out = state.memo.get(key)
         if out is None:
-            second = state.order >= 2
             s, index = self._s(state), self._s_index()
             out = (
                 pad_point_derivatives(state, self.pad_frame, self.curve, s, index, second=second),
@@ -70,34 +71,32 @@ class PlanarDiscContact(ContactModel):
         return out  # type: ignore[return-value]
 
     def _object_geometry(
-        self, state: KinematicState
-    ) -> tuple[
-        FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
-    ]:
-        """Object centre ``c`` and angle ``ψ`` (of its x axis about z), with derivatives."""
-        key = ("planar object", self.object_frame)
+        self, state: KinematicState, second: bool = False
+    ) -> tuple[FloatArray, ...]:
+        """Object centre ``c`` with its Jacobian (and Hessian), the object's x axis ``o`` with
+        its Jacobian, and its angle ``ψ`` about z with gradient (and Hessian)."""
+        key = ("planar object", self.object_frame, second)
         out = state.memo.get(key)
         if out is None:
-            f, second = self.object_frame, state.order >= 2
+            f = self.object_frame
             origin, ex = np.zeros(3), np.array([1.0, 0.0, 0.0])
-            c = state.position(f)
-            jc = state.point_jacobian(f, origin)
+            c, jc = state.position(f), state.point_jacobian(f, origin)
             hc = state.point_hessian(f, origin) if second else None
+            o, jo = state.vector(f, ex), state.vector_jacobian(f, ex)
             ho = state.vector_hessian(f, ex) if second else None
-            psi = angle_derivatives(state.vector(f, ex), state.vector_jacobian(f, ex), ho)
-            out = (c, jc, hc, *psi)
+            out = (c, jc, hc, o, jo, *angle_derivatives(o, jo, ho))
             state.memo[key] = out
         return out  # type: ignore[return-value]
 
     def _position_rows(
-        self, state: KinematicState, second: bool = True
+        self, state: KinematicState, second: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """``c − p − R n`` (x, y) with derivatives (second ones when the state has them)."""
-        key = (id(self), "position")
+        """``c − p − R n`` (x, y) with its Jacobian and, if ``second``, its Hessian tensor."""
+        key = (id(self), "position", second)
         out = state.memo.get(key)
         if out is None:
-            (p, jp, hp), (n, jn, hn) = self._pad_geometry(state)
-            c, jc, hc, *_ = self._object_geometry(state)
+            (p, jp, hp), (n, jn, hn) = self._pad_geometry(state, second)
+            c, jc, hc, *_ = self._object_geometry(state, second)
             R = self.obj.radius
             value = (c - p - R * n)[..., :2]
             jac = (jc - jp - R * jn)[..., :2, :]
@@ -109,18 +108,63 @@ class PlanarDiscContact(ContactModel):
         return out  # type: ignore[return-value]
 
     def _angles(
-        self, state: KinematicState, second: bool = True
+        self, state: KinematicState, second: bool = False
     ) -> tuple[
         FloatArray, FloatArray, FloatArray | None, FloatArray, FloatArray, FloatArray | None
     ]:
         """``γ`` (pad normal) and ``ψ`` (object x axis) about z, with derivatives."""
-        key = (id(self), "angles")
+        key = (id(self), "angles", second)
         out = state.memo.get(key)
         if out is None:
-            _, (n, jn, hn) = self._pad_geometry(state)
-            out = (*angle_derivatives(n, jn, hn), *self._object_geometry(state)[3:])
+            _, (n, jn, hn) = self._pad_geometry(state, second)
+            out = (*angle_derivatives(n, jn, hn), *self._object_geometry(state, second)[5:])
             state.memo[key] = out
         return out  # type: ignore[return-value]
+
+    def _curvature3(self, state: KinematicState, lam: FloatArray, kappa: float) -> FloatArray:
+        r"""``Σ λ_i ∇²ω_i`` of the two position rows and a third row ``κ (Δγ − Δψ)``.
+
+        With ``w = (λ_x, λ_y, 0)``, ``u = (−n_y, n_x, 0)/|n|²`` (so that ``∇²γ = u·∇²n`` plus
+        first-order terms) and ``v`` the same for the object's x axis ``o``:
+
+        .. math::  w·∇²c − w·∇²p + (κλ_3 u − R w)·∇²n − κλ_3 v·∇²o
+                   + κλ_3 (Γ_γ − Γ_ψ),
+
+        ``Γ`` the first-order part of an angle's Hessian (see :func:`angle_derivatives`); the
+        pad parameter ``s`` adds its mixed and second derivatives of ``p`` and ``n``.
+        """
+        if state.order < 2:
+            raise RuntimeError("curvature needs a KinematicState of order 2")
+        lam = np.asarray(lam)
+        s, index = self._s(state), self._s_index()
+        _, (n, jn, _) = self._pad_geometry(state)
+        _, _, _, o, jo, *_ = self._object_geometry(state)
+        w = np.zeros((*state.shape, 3))
+        w[..., :2] = lam[..., :2]
+        k3 = kappa * lam[..., 2, None]
+        u = _angle_weight(n)
+        v = _angle_weight(o)
+        w_p, w_n = -w, k3 * u - self.obj.radius * w
+        pad, obj, curve = self.pad_frame, self.object_frame, self.curve
+        out = state.weighted_second_derivative(pad, curve.point(s), w_p, point=True)
+        out += state.weighted_second_derivative(pad, curve.normal(s), w_n, point=False)
+        out += state.weighted_second_derivative(obj, np.zeros(3), w, point=True)
+        out += state.weighted_second_derivative(
+            obj, np.array([1.0, 0.0, 0.0]), -k3 * v, point=False
+        )
+        out += k3[..., None] * (_angle_first_order(n, jn) - _angle_first_order(o, jo))
+        if index is not None:  # ∂²/∂s∂q = ω × R r', ∂²/∂s² = R r'' for p (r = point) and n
+            mixed = np.einsum(
+                "...k,...ka->...a", w_p, state.vector_jacobian(pad, curve.dpoint(s))
+            ) + np.einsum("...k,...ka->...a", w_n, state.vector_jacobian(pad, curve.dnormal(s)))
+            out[..., :, index] += mixed
+            out[..., index, :] += mixed
+            out[..., index, index] += np.sum(
+                w_p * state.vector(pad, curve.ddpoint(s))
+                + w_n * state.vector(pad, curve.ddnormal(s)),
+                axis=-1,
+            )
+        return 0.5 * (out + np.swapaxes(out, -1, -2))
 
     def set_reference(self, state: KinematicState) -> None:
         s = float(self._s(state))
@@ -201,28 +245,38 @@ class PlanarDiscContact(ContactModel):
 
     def _rows(
         self, state: KinematicState, last: tuple[FloatArray, FloatArray, FloatArray | None]
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """The two position rows and a third row ``last`` (value, gradient, Hessian)."""
-        pos, jpos, hpos = self._position_rows(state, second=last[2] is not None)
+    ) -> tuple[FloatArray, FloatArray]:
+        """The two position rows and a third row ``last`` (value, gradient): ω and Ω."""
+        pos, jpos, _ = self._position_rows(state)
         value = np.concatenate([pos, np.asarray(last[0])[..., None]], axis=-1)
         jac = np.concatenate([jpos, last[1][..., None, :]], axis=-2)
-        return value, jac, hpos
-
-    def _curvature3(
-        self, state: KinematicState, lam: FloatArray, third: FloatArray | None
-    ) -> FloatArray:
-        """``Σ λ_i ∇²ω_i`` over the two position rows and a third row of Hessian ``third``."""
-        _, _, hpos = self._position_rows(state)
-        if hpos is None or third is None:
-            raise RuntimeError("curvature needs a KinematicState of order 2")
-        lam = np.asarray(lam)
-        return self._contract(lam[..., :2], hpos) + lam[..., 2, None, None] * third
+        return value, jac
 
     def _angle_row(
-        self, state: KinematicState, second: bool = True
+        self, state: KinematicState, second: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """``(γ − γ_ref) − (ψ − ψ_ref)`` [rad] with its derivatives."""
         gamma, jg, hg, psi, jpsi, hpsi = self._angles(state, second)
         value = wrap_angle(gamma - self.gamma_ref) - wrap_angle(psi - self.psi_ref)
         hess = None if hg is None or hpsi is None else hg - hpsi
         return value, jg - jpsi, hess
+
+
+def _angle_weight(v: FloatArray) -> FloatArray:
+    """``(−v_y, v_x, 0)/(v_x² + v_y²)``: ``∂²atan2(v_y, v_x)`` is this weight on ``∂²v`` plus
+    first-order terms."""
+    r2 = v[..., 0] ** 2 + v[..., 1] ** 2
+    return np.stack([-v[..., 1] / r2, v[..., 0] / r2, np.zeros_like(r2)], axis=-1)
+
+
+def _angle_first_order(v: FloatArray, jac: FloatArray) -> FloatArray:
+    """The part of ``∂²atan2(v_y, v_x)`` made of first derivatives (not symmetrised)."""
+    x, y = v[..., 0, None], v[..., 1, None]
+    jx, jy = jac[..., 0, :], jac[..., 1, :]
+    r2 = x * x + y * y
+    num = x * jy - y * jx
+    dr2 = 2.0 * (x * jx + y * jy)
+    return np.asarray(
+        (jy[..., :, None] * jx[..., None, :] - jx[..., :, None] * jy[..., None, :]) / r2[..., None]
+        - num[..., :, None] * dr2[..., None, :] / (r2 * r2)[..., None]
+    )
