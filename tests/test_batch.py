@@ -97,7 +97,14 @@ def test_weighted_second_derivatives_contract_the_full_ones(
         full = np.einsum("...k,...kab->...ab", w6, state.hessian(frame))
         np.testing.assert_allclose(state.weighted_hessian(frame, w6), full, atol=1e-12)
         for point, second in ((True, state.point_hessian), (False, state.vector_hessian)):
-            got = state.weighted_second_derivative(frame, local, w, point=point)
+            got = state.weighted_second_derivative(frame, [(local, w, point)])
             sym = 0.5 * (got + np.swapaxes(got, -1, -2))
             want = np.einsum("...k,...kab->...ab", w, second(frame, local))
             np.testing.assert_allclose(sym, want, atol=1e-12)
+        # several terms on one frame: the sum of each
+        both = state.weighted_second_derivative(
+            frame, [(local, w, True), (2 * local, w6[..., :3], False)]
+        )
+        parts = state.weighted_second_derivative(frame, [(local, w, True)])
+        parts = parts + state.weighted_second_derivative(frame, [(2 * local, w6[..., :3], False)])
+        np.testing.assert_allclose(both, parts, atol=1e-12)

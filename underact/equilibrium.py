@@ -407,11 +407,12 @@ def solve_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution | 
     """Solve problems of one grasp as a batch: Newton–KKT steps vectorised over the batch.
 
     The fast path takes the same steps as :func:`solve_equilibrium` wherever that solver's
-    step is one exact KKT solve inside the limits, fully accepted by the line search, with a
-    positive definite reduced Hessian — the usual case for warm-started map nodes. A problem
-    that leaves this path (a limit reached, a step cut by the line search, a convexity shift,
-    too many iterations, a singular KKT matrix) is solved again on its own by
-    :func:`solve_equilibrium` from its guess, so results never depend on the batching.
+    step is an exact KKT solve (with the limits it reaches held, found by an active-set
+    iteration instead of ProxSuite) and its reduced Hessian is positive definite — the usual
+    case for warm-started map nodes — with the same ℓ1-merit line search. A problem that
+    leaves this path (an infeasible step, a convexity shift, too many iterations, a singular
+    KKT matrix) is solved again on its own by :func:`solve_equilibrium` from its guess, so
+    results never depend on the batching.
 
     The batch path needs every contact, tendon and joint model of the grasp to be batched
     (:attr:`Grasp.batched`), one grasp, wrench and settings, and no held coordinates;
@@ -555,8 +556,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
             )
             d[outside], y_new[outside], z_new[outside] = d_box, y_box, z_box
             ok[outside] = solved
-        ok &= np.max(np.abs(d), axis=-1) <= s.max_step  # a full step (no shortening)
-        # ℓ1 merit: the full step must be accepted, as the single solver's line search would
+        # ℓ1-merit line search from the longest step allowed, halving, as the single solver
         r = np.maximum(rho[going], 2.0 * np.max(np.abs(y_new), axis=-1))
         sum_c = np.sum(np.abs(cc), axis=-1)
         phi0 = np.asarray(problem.energy(q, state))[going] + r * sum_c
@@ -565,23 +565,43 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         if keep.size == 0:
             break
         d, y_new, z_new, r = d[ok], y_new[ok], z_new[ok], r[ok]
-        q_try = g.integrate(q[keep], d)
-        alpha_try = alpha[keep]
-        trial = g.state(q_try)
-        p_try = replace(batch, alpha=alpha_try)
-        c_try = p_try.constraint_residual(trial)
-        phi = np.asarray(p_try.energy(q_try, trial)) + r * np.sum(np.abs(c_try), axis=-1)
-        noise = 1e-13 * (1.0 + np.abs(phi0[ok]))
-        accepted = (phi <= phi0[ok] + s.armijo * np.minimum(slope[ok], 0.0) + noise) | (
-            np.max(np.abs(d), axis=-1) < 1e-14
-        )
-        if not accepted.any():
-            break
-        if not accepted.all():  # the rejected ones leave; the trial state is re-evaluated
-            keep, q_try, alpha_try = keep[accepted], q_try[accepted], alpha_try[accepted]
+        phi0, slope = phi0[ok], slope[ok]
+        longest = np.max(np.abs(d), axis=-1)
+        t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
+        done = np.zeros(keep.size, dtype=bool)
+        q_new = np.empty((keep.size, q.shape[1]))
+        trial, first_round = None, True
+        pending = np.arange(keep.size)
+        while pending.size:
+            q_try = g.integrate(q[keep[pending]], t[pending, None] * d[pending])
             trial = g.state(q_try)
-        rows = rows[keep]
-        q, alpha, rho, y, z = q_try, alpha_try, r[accepted], y_new[accepted], z_new[accepted]
+            p_try = replace(batch, alpha=alpha[keep[pending]])
+            c_try = p_try.constraint_residual(trial)
+            phi = np.asarray(p_try.energy(q_try, trial)) + r[pending] * np.sum(
+                np.abs(c_try), axis=-1
+            )
+            noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
+            accepted = (
+                phi
+                <= phi0[pending] + s.armijo * t[pending] * np.minimum(slope[pending], 0.0) + noise
+            ) | (longest[pending] * t[pending] < 1e-14)
+            q_new[pending[accepted]] = q_try[accepted]
+            done[pending[accepted]] = True
+            if not accepted.all():
+                first_round = False
+            pending = pending[~accepted]
+            t[pending] *= 0.5
+            pending = pending[t[pending] >= s.min_step_fraction]  # the rest leave the path
+        if not done.any():
+            break
+        if not (first_round and done.all()):  # accepted in different rounds: evaluate again
+            trial = g.state(q_new[done])
+        assert trial is not None
+        tk = t[done, None]
+        rows = rows[keep[done]]
+        q, alpha, rho = q_new[done], alpha[keep[done]], r[done]
+        y = np.where(tk < 1.0, y[keep[done]] + tk * (y_new[done] - y[keep[done]]), y_new[done])
+        z = z_new[done]
         state = trial
         problem = replace(batch, alpha=alpha)
         c, jac = problem.constraints(state)

@@ -192,10 +192,8 @@ class Grasp:
     def to_pinocchio(self, q: FloatArray) -> FloatArray:
         """Pinocchio configuration for grasp configuration ``q`` (or a batch ``(B, nq)``)."""
         q = np.asarray(q)
-        if q.ndim > 1:
-            return np.array([self.to_pinocchio(row) for row in q])
-        q_pin = self.hand.hand_q_pin(q[: self.n_theta])
-        q_pin[self.hand.object_q_indices] = q[self.object_q]
+        q_pin = self.hand.hand_q_pin(q[..., : self.n_theta])
+        q_pin[..., self.hand.object_q_indices] = q[..., self.object_q]
         return q_pin
 
     def integrate(self, q: FloatArray, dq: FloatArray) -> FloatArray:

@@ -242,28 +242,37 @@ class KinematicState:
         return np.asarray(self._GT @ np.swapaxes(m, -1, -2) @ self.G)
 
     def weighted_second_derivative(
-        self, frame_id: int, local: FloatArray, weight: FloatArray, *, point: bool
+        self, frame_id: int, terms: Sequence[tuple[FloatArray, FloatArray, bool]]
     ) -> FloatArray:
-        r"""``Σ_k w_k ∂²x_k/∂q_a∂q_b`` of a point (``point``) or vector ``local`` fixed in the
-        frame, for a world weight ``w`` (..., 3); shape ``(..., nv, nv)``, not symmetrised.
+        r"""``Σ_terms Σ_k w_k ∂²x_k/∂q_a∂q_b`` for points or vectors fixed in one frame, shape
+        ``(..., nv, nv)``, not symmetrised.
 
-        With ``r = R·local``, ``x = o + r`` (point) or ``r`` (vector):
+        Each term is ``(local, w, point)``: a point (``point``) or vector ``local`` of the
+        frame and a world weight ``w`` (..., 3). With ``r = R·local``, ``x = o + r`` (point)
+        or ``r`` (vector):
 
         .. math::  w·∂_b(J_v^a + ω_a × r) = w·∂_b J_v^a + (r × w)·∂_b ω_a
                    + ω_a·\big((ω_b × r) × w\big),
 
         the first term only for a point. Equal to ``w`` contracted with
         :meth:`point_hessian`/:meth:`vector_hessian` (before symmetrising), at a fraction of
-        the cost: the curvature terms of the contacts are built from it.
+        the cost: one contraction of the frame's kinematic Hessian for all the terms.
         """
-        r = matvec(self.rotation(frame_id), local)
-        rw = np.cross(r, weight)
-        w6 = np.concatenate([weight if point else np.zeros_like(weight), rw], axis=-1)
-        out = self.weighted_hessian(frame_id, w6)
+        rot = self.rotation(frame_id)
         omega = self.jacobian(frame_id)[..., 3:, :]
-        x = -cross_matrix(r) @ omega  # ω_b × r
-        out += np.swapaxes(omega, -1, -2) @ (cross_matrix(weight) @ -x)  # (x_b × w) = −w × x_b
-        return out
+        w_linear = 0.0
+        w_angular = 0.0
+        y = 0.0
+        for local, weight, point in terms:
+            rx = cross_matrix(matvec(rot, local))
+            w_angular = w_angular + matvec(rx, weight)  # r × w
+            if point:
+                w_linear = w_linear + weight
+            y = y + cross_matrix(weight) @ (rx @ omega)  # (ω_b × r) × w = w × (r × ω_b)
+        w6 = np.concatenate(
+            [np.broadcast_to(w_linear, np.shape(w_angular)), np.asarray(w_angular)], axis=-1
+        )
+        return self.weighted_hessian(frame_id, w6) + np.swapaxes(omega, -1, -2) @ y
 
     # ------------------------------------------------------------------ points and vectors
     def point(self, frame_id: int, local: FloatArray) -> FloatArray:

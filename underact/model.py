@@ -289,7 +289,13 @@ class HandModel:
         return lo, hi
 
     def hand_q_pin(self, theta: FloatArray) -> FloatArray:
-        """Pinocchio configuration of the hand for coordinates ``θ`` (object at neutral)."""
+        """Pinocchio configuration of the hand for coordinates ``θ`` (object at neutral);
+        ``θ`` may be a batch ``(B, n_theta)``."""
+        theta = np.asarray(theta)
+        if self.pin_model.nq == self.pin_model.nv:  # revolute and prismatic: q ⊕ v = q + v
+            return np.asarray(self.q_neutral + theta @ self.G_theta.T)
+        if theta.ndim > 1:
+            return np.array([self.hand_q_pin(t) for t in theta])
         return pin.integrate(self.pin_model, self.q_neutral, self.G_theta @ theta)
 
     def _batched_joints(self, theta: FloatArray) -> bool:

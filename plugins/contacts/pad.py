@@ -40,6 +40,8 @@ class PadCurve:
 
     @staticmethod
     def _constant(v: FloatArray, s: float | FloatArray) -> FloatArray:
+        if np.ndim(s) == 0:
+            return v.copy()
         return np.array(np.broadcast_to(v, (*np.shape(s), 3)))
 
     def normal(self, s: float | FloatArray) -> FloatArray:

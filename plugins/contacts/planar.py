@@ -146,11 +146,11 @@ class PlanarDiscContact(ContactModel):
         v = _angle_weight(o)
         w_p, w_n = -w, k3 * u - self.obj.radius * w
         pad, obj, curve = self.pad_frame, self.object_frame, self.curve
-        out = state.weighted_second_derivative(pad, curve.point(s), w_p, point=True)
-        out += state.weighted_second_derivative(pad, curve.normal(s), w_n, point=False)
-        out += state.weighted_second_derivative(obj, np.zeros(3), w, point=True)
+        out = state.weighted_second_derivative(
+            pad, [(curve.point(s), w_p, True), (curve.normal(s), w_n, False)]
+        )
         out += state.weighted_second_derivative(
-            obj, np.array([1.0, 0.0, 0.0]), -k3 * v, point=False
+            obj, [(np.zeros(3), w, True), (np.array([1.0, 0.0, 0.0]), -k3 * v, False)]
         )
         out += k3[..., None] * (_angle_first_order(n, jn) - _angle_first_order(o, jo))
         if index is not None:  # ∂²/∂s∂q = ω × R r', ∂²/∂s² = R r'' for p (r = point) and n
