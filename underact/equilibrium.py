@@ -521,7 +521,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         W, J, gr, cc = lag[going], jac[going], grad[going], c[going]
         nj = J.shape[1]
         if nv > nj:  # the reduced Hessian must be positive definite (no convexity shift)
-            basis = np.swapaxes(np.linalg.svd(J, full_matrices=True)[2][:, nj:, :], -1, -2)
+            basis = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0][:, :, nj:]
             reduced = np.swapaxes(basis, -1, -2) @ W @ basis
             ok = np.linalg.eigvalsh(reduced)[:, 0] >= s.curvature_floor
         else:

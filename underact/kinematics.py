@@ -260,18 +260,14 @@ class KinematicState:
         """
         rot = self.rotation(frame_id)
         omega = self.jacobian(frame_id)[..., 3:, :]
-        w_linear = 0.0
-        w_angular = 0.0
-        y = 0.0
+        w6 = np.zeros((*self.shape, 6))  # (linear; angular) weight on the frame's Hessian
+        y = np.zeros((*self.shape, 3, self.nv))
         for local, weight, point in terms:
             rx = cross_matrix(matvec(rot, local))
-            w_angular = w_angular + matvec(rx, weight)  # r × w
+            w6[..., 3:] += matvec(rx, weight)  # r × w
             if point:
-                w_linear = w_linear + weight
-            y = y + cross_matrix(weight) @ (rx @ omega)  # (ω_b × r) × w = w × (r × ω_b)
-        w6 = np.concatenate(
-            [np.broadcast_to(w_linear, np.shape(w_angular)), np.asarray(w_angular)], axis=-1
-        )
+                w6[..., :3] += weight
+            y += cross_matrix(weight) @ (rx @ omega)  # (ω_b × r) × w = w × (r × ω_b)
         return self.weighted_hessian(frame_id, w6) + np.swapaxes(omega, -1, -2) @ y
 
     # ------------------------------------------------------------------ points and vectors

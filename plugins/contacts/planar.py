@@ -270,13 +270,11 @@ def _angle_weight(v: FloatArray) -> FloatArray:
 
 
 def _angle_first_order(v: FloatArray, jac: FloatArray) -> FloatArray:
-    """The part of ``∂²atan2(v_y, v_x)`` made of first derivatives (not symmetrised)."""
+    """The part of ``∂²atan2(v_y, v_x)`` made of first derivatives, up to an antisymmetric
+    term (the caller symmetrises): ``−(x ∇y − y ∇x) ⊗ ∇(x² + y²) / (x² + y²)²``."""
     x, y = v[..., 0, None], v[..., 1, None]
     jx, jy = jac[..., 0, :], jac[..., 1, :]
     r2 = x * x + y * y
-    num = x * jy - y * jx
+    num = (x * jy - y * jx) / (r2 * r2)
     dr2 = 2.0 * (x * jx + y * jy)
-    return np.asarray(
-        (jy[..., :, None] * jx[..., None, :] - jx[..., :, None] * jy[..., None, :]) / r2[..., None]
-        - num[..., :, None] * dr2[..., None, :] / (r2 * r2)[..., None]
-    )
+    return np.asarray(-num[..., :, None] * dr2[..., None, :])
