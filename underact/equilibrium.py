@@ -490,17 +490,21 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
             x = g.difference(zero, q)
             at_lo = finite_lo & (x <= lo_all + 1e-9)
             at_hi = finite_hi & (x >= hi_all - 1e-9)
+            at_any = np.any(at_lo | at_hi, axis=-1)
+            labels = g.labels
+            q_c, y_c, z_c = q.copy(), y.copy(), z.copy()  # rows of these are kept
             for i in np.flatnonzero(converged):
-                active = tuple(
-                    f"{label} {'lower' if at_lo[i, j] else 'upper'}"
-                    for j, label in enumerate(g.labels)
-                    if at_lo[i, j] or at_hi[i, j]
-                )
+                active: tuple[str, ...] = ()
+                if at_any[i]:
+                    active = tuple(
+                        f"{labels[j]} {'lower' if at_lo[i, j] else 'upper'}"
+                        for j in np.flatnonzero(at_lo[i] | at_hi[i])
+                    )
                 eq = Equilibrium(
-                    q=q[i].copy(),
-                    lam=y[i, :m_c].copy(),
-                    mu=y[i, m_c:].copy(),
-                    limit_forces=z[i].copy(),
+                    q=q_c[i],
+                    lam=y_c[i, :m_c],
+                    mu=y_c[i, m_c:],
+                    limit_forces=z_c[i],
                     active_limits=active,
                     converged=True,
                     status="converged",
@@ -511,9 +515,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
                     energy=float(energy[i]),
                     problem=problems[rows[i]],
                 )
-                out[rows[i]] = BatchSolution(
-                    eq, lag[i], jac[i].copy(), tuple(f[i].copy() for f in forces)
-                )
+                out[rows[i]] = BatchSolution(eq, lag[i], jac[i], tuple(f[i] for f in forces))
         going = ~converged
         if iteration == _FAST_ITERATIONS or not going.any():
             break

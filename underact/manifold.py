@@ -468,11 +468,12 @@ def _judge_fast(
         with contextlib.suppress(np.linalg.LinAlgError):
             tangents[stable] = np.linalg.solve(kkt, rhs)[:, :nv]
     out: list[NodeResult | None] = []
+    q_pin = g.to_pinocchio(q)
     for i, b in enumerate(batch):
         if not independent[i]:
             out.append(None)  # dependent constraints: the full analysis says how
             continue
-        gap = g.hand.finger_clearance(g.to_pinocchio(b.equilibrium.q))
+        gap = g.hand.finger_clearance(q_pin[i])
         tangent = tangents[i] if reasons[i] == "" and np.all(np.isfinite(tangents[i])) else None
         out.append(
             NodeResult(
@@ -568,7 +569,8 @@ def map_manifold(
     while frontier and len(table) < max_nodes:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
-        problems = []
+        starts: list[FloatArray] = []
+        moves: list[FloatArray] = []
         for cell, k, parent_q, tangent in frontier:
             for i in range(n_t):
                 for sign in (1, -1):
@@ -582,26 +584,29 @@ def map_manifold(
                     ):
                         continue
                     seen.add(nb)
-                    # first-order predictor from the parent, q ⊕ (∂q/∂α) δα, unless it
-                    # crosses a limit (the tangent is not valid past one: it could land on
-                    # another branch)
-                    guess = parent_q
-                    if tangent is not None:
-                        predicted = grasp.integrate(parent_q, tangent[:, i] * (sign * step))
-                        x = grasp.difference(zero, predicted)
-                        if np.all(x >= lo_q) and np.all(x <= hi_q):  # no limit crossed
-                            guess = predicted
                     cells.append(nb)
                     parents.append(k)
-                    problems.append(
-                        build_equilibrium(
-                            grasp,
-                            alpha0 + step * np.array(nb),
-                            guess=guess,
-                            wrench=root.problem.wrench,
-                            settings=settings,
-                        )
+                    starts.append(parent_q)
+                    moves.append(
+                        np.zeros(grasp.nv) if tangent is None else tangent[:, i] * (sign * step)
                     )
+        # first-order predictor from the parent, q ⊕ (∂q/∂α) δα, unless it crosses a limit
+        # (the tangent is not valid past one: it could land on another branch)
+        start = np.array(starts).reshape(len(cells), grasp.nq)
+        predicted = grasp.integrate(start, np.array(moves).reshape(len(cells), grasp.nv))
+        x = grasp.difference(zero, predicted)
+        inside = np.all((x >= lo_q) & (x <= hi_q), axis=-1)
+        guesses = np.where(inside[:, None], predicted, start)
+        problems = [
+            build_equilibrium(
+                grasp,
+                alpha0 + step * np.array(nb),
+                guess=guess,
+                wrench=root.problem.wrench,
+                settings=settings,
+            )
+            for nb, guess in zip(cells, guesses, strict=True)
+        ]
         nodes = judge_batch(solve_batch(problems), max_friction=max_friction)
         frontier = []
         for nb, k, node in zip(cells, parents, nodes, strict=True):
