@@ -503,6 +503,41 @@ def _reduced_stiffness(S: FloatArray, J: FloatArray) -> tuple[NDArray[np.bool_],
     return independent, np.linalg.eigvalsh(np.swapaxes(basis, -1, -2) @ S @ basis)[:, 0]
 
 
+def _predictor_move(
+    grasp: Grasp,
+    parent_q: FloatArray,
+    tangent: FloatArray | None,
+    previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]],
+    cell: tuple[int, ...],
+    i: int,
+    sign: int,
+    step: float,
+) -> FloatArray | None:
+    r"""The predictor's ``δq`` from a parent at ``cell`` to its neighbour ``cell + sign·e_i``.
+
+    First order, ``δq = h T_p u`` (``T = ∂q/∂α`` of (12), ``u = ±e_i``). When the node one
+    step behind the parent on the same line, ``b = cell − u``, is a stable node of the
+    previous level, the cubic through ``q_b, T_b u, q_p, T_p u`` (Hermite) extrapolated one
+    step:
+
+    .. math::  δq = 5\,(q_b ⊖ q_p) + h\,(4 T_p + 2 T_b)\,u ,
+
+    an error of ``O(h⁴)`` instead of ``O(h²)``, so that one Newton step usually converges.
+    ``None`` without a tangent (the node starts from the parent itself).
+    """
+    if tangent is None:
+        return None
+    behind = list(cell)
+    behind[i] -= sign
+    back = previous.get(tuple(behind))
+    if back is None:
+        return tangent[:, i] * (sign * step)
+    q_b, t_b = back
+    return 5.0 * grasp.difference(parent_q, q_b) + (4.0 * tangent[:, i] + 2.0 * t_b[:, i]) * (
+        sign * step
+    )
+
+
 def _check_friction(max_friction: float | None) -> None:
     if max_friction is not None and not max_friction >= 0.0:
         raise InvalidArgumentError(
@@ -566,11 +601,13 @@ def map_manifold(
     frontier: list[tuple[tuple[int, ...], int, FloatArray, FloatArray | None]] = []
     if first.reason == "":
         frontier.append((origin, 0, root.q, first.dq_dalpha))
+    # (q, ∂q/∂α) of the stable nodes of the level before the frontier, for the predictor
+    previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
     while frontier and len(table) < max_nodes:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
         starts: list[FloatArray] = []
-        moves: list[FloatArray] = []
+        moves: list[FloatArray | None] = []
         for cell, k, parent_q, tangent in frontier:
             for i in range(n_t):
                 for sign in (1, -1):
@@ -588,14 +625,16 @@ def map_manifold(
                     parents.append(k)
                     starts.append(parent_q)
                     moves.append(
-                        np.zeros(grasp.nv) if tangent is None else tangent[:, i] * (sign * step)
+                        _predictor_move(grasp, parent_q, tangent, previous, cell, i, sign, step)
                     )
-        # first-order predictor from the parent, q ⊕ (∂q/∂α) δα, unless it crosses a limit
-        # (the tangent is not valid past one: it could land on another branch)
+        # predictor from the parent, q ⊕ δq, unless it crosses a limit (the tangent is not
+        # valid past one: it could land on another branch)
         start = np.array(starts).reshape(len(cells), grasp.nq)
-        predicted = grasp.integrate(start, np.array(moves).reshape(len(cells), grasp.nv))
+        has_move = np.array([m is not None for m in moves], dtype=bool)
+        move = np.array([np.zeros(grasp.nv) if m is None else m for m in moves])
+        predicted = grasp.integrate(start, move.reshape(len(cells), grasp.nv))
         x = grasp.difference(zero, predicted)
-        inside = np.all((x >= lo_q) & (x <= hi_q), axis=-1)
+        inside = has_move & np.all((x >= lo_q) & (x <= hi_q), axis=-1)
         guesses = np.where(inside[:, None], predicted, start)
         problems = [
             build_equilibrium(
@@ -608,6 +647,7 @@ def map_manifold(
             for nb, guess in zip(cells, guesses, strict=True)
         ]
         nodes = judge_batch(solve_batch(problems), max_friction=max_friction)
+        previous = {c: (q, t) for c, _, q, t in frontier if t is not None}
         frontier = []
         for nb, k, node in zip(cells, parents, nodes, strict=True):
             index = table.add(nb, k, node)
