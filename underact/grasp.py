@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from underact import registry
 from underact.errors import GraspError, InvalidArgumentError, UnknownNameError
-from underact.kinematics import KinematicState
+from underact.kinematics import KinematicState, frame_support
 from underact.model import HandModel
 from underact.objects import ObjectShape
 
@@ -146,6 +146,7 @@ class Grasp:
         self.coordinates = self._coordinates()
         self.n_contact_rows = sum(c.rows for c in self.contacts)
         self._pin_data = hand.pin_model.createData()
+        self._supports = {f: frame_support(hand.pin_model, f) for f in self.frames}
         if hand.motion == "spatial":
             self._lie = pin.Model()
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
@@ -240,6 +241,7 @@ class Grasp:
             q,
             order=order,
             frames=self.frames if q.ndim > 1 else None,
+            supports=self._supports,
         )
 
     @property

@@ -26,7 +26,7 @@ solved this way, see :func:`underact.equilibrium.solve_equilibria`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -65,6 +65,19 @@ def _hessian_layout(raw: FloatArray) -> FloatArray:
     return np.ascontiguousarray(np.moveaxis(flat, (-3, -2, -1), (-1, -2, -3)))
 
 
+def frame_support(model: pin.Model, frame_id: int) -> NDArray[np.intp]:
+    """Velocity indices of the joints that move the frame (its Jacobian's and kinematic
+    Hessian's only non-zero columns)."""
+    joint = model.frames[frame_id].parentJoint
+    out = [
+        v
+        for j in model.supports[joint]
+        if j > 0
+        for v in range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)
+    ]
+    return np.array(out, dtype=np.intp)
+
+
 def cross_matrix(v: FloatArray) -> FloatArray:
     """``[v]×`` such that ``[v]× w = v × w``; broadcasts over leading axes of ``v``."""
     return np.reshape(v @ _CROSS, (*np.shape(v)[:-1], 3, 3))
@@ -92,6 +105,8 @@ class KinematicState:
             their parameters from it).
         order: 1 for Jacobians only, 2 for second derivatives too.
         frames: For a batch, the frames to evaluate (a batch keeps only these).
+        supports: :func:`frame_support` of frames, where known: their kinematic Hessians are
+            then kept on the supporting joints only (the rest is zero).
     """
 
     def __init__(
@@ -104,6 +119,7 @@ class KinematicState:
         *,
         order: int = 2,
         frames: Sequence[int] | None = None,
+        supports: Mapping[int, NDArray[np.intp]] | None = None,
     ) -> None:
         self.model = model
         self.data = data
@@ -117,7 +133,10 @@ class KinematicState:
         self.shape: tuple[int, ...] = tuple(np.shape(q_pin)[:-1])
         self._jac: dict[int, FloatArray] = {}
         self._hess: dict[int, FloatArray] = {}
-        self._flat: dict[int, FloatArray] = {}  # Pinocchio's Hessian buffer, (..., n, n, 6)
+        # Pinocchio's Hessian buffer on the frame's support, (..., s, s, 6), with G's rows there
+        self._flat: dict[int, FloatArray] = {}
+        self._supports = supports or {}
+        self._G_support: dict[int, FloatArray] = {}
         self._rot: dict[int, FloatArray] = {}
         self._trans: dict[int, FloatArray] = {}
         #: Per-state scratch space for plugins: results reused by residual, Jacobian and
@@ -139,27 +158,30 @@ class KinematicState:
         trans = np.empty((len(frames), n_batch, 3))
         rot = np.empty((len(frames), n_batch, 3, 3))
         jac = np.empty((len(frames), n_batch, 6, nvp))
-        hess = np.empty((len(frames), n_batch, 6, nvp, nvp)) if self.order >= 2 else None
+        second = self.order >= 2
+        sup = [self._support(f) for f in frames]
+        block = [np.ix_(v, v) for v in sup]
+        hess = [np.empty((n_batch, v.size, v.size, 6)) for v in sup] if second else []
         for k in range(n_batch):
             pin.computeJointJacobians(model, data, q_pin[k])
             pin.updateFramePlacements(model, data)
-            if hess is not None:
+            if second:
                 pin.computeJointKinematicHessians(model, data)
             for i, f in enumerate(frames):
                 oMf = data.oMf[f]
                 trans[i, k] = oMf.translation
                 rot[i, k] = oMf.rotation
                 jac[i, k] = pin.getFrameJacobian(model, data, f, _LWA)
-                if hess is not None:
-                    hess[i, k] = pin.getFrameKinematicHessian(model, data, f, _LWA)
+                if second:
+                    raw = pin.getFrameKinematicHessian(model, data, f, _LWA)
+                    hess[i][k] = np.reshape(raw, (nvp, nvp, 6))[block[i]]
         jac_q = jac @ self.G
-        flat = None if hess is None else np.reshape(hess, (len(frames), n_batch, nvp, nvp, 6))
         for i, f in enumerate(frames):
             self._trans[f] = trans[i]
             self._rot[f] = rot[i]
             self._jac[f] = jac_q[i]
-            if flat is not None:
-                self._flat[f] = flat[i]
+            if second:
+                self._flat[f] = hess[i]
 
     def _missing(self, frame_id: int) -> KeyError:
         return KeyError(
@@ -208,12 +230,26 @@ class KinematicState:
         hess = self._hess.get(frame_id)
         if hess is None:
             raw = np.moveaxis(self._raw_hessian(frame_id), (-3, -2, -1), (-1, -2, -3))
-            hess = self._GT @ raw @ self.G  # (..., 6, nv, nv): Gᵀ H_k G for each row k
+            g = self._g_support(frame_id)
+            hess = g.T @ raw @ g  # (..., 6, nv, nv): Gᵀ H_k G for each row k
             self._hess[frame_id] = hess
         return hess
 
+    def _support(self, frame_id: int) -> NDArray[np.intp]:
+        sup = self._supports.get(frame_id)
+        return np.arange(self.model.nv) if sup is None else sup
+
+    def _g_support(self, frame_id: int) -> FloatArray:
+        """Rows of ``G`` on the frame's support."""
+        g = self._G_support.get(frame_id)
+        if g is None:
+            g = self.G[self._support(frame_id)]
+            self._G_support[frame_id] = g
+        return g
+
     def _raw_hessian(self, frame_id: int) -> FloatArray:
-        """Pinocchio's kinematic Hessian buffer as ``F[..., b, a, i] = ∂J[i, a]/∂v_b``."""
+        """Pinocchio's kinematic Hessian buffer on the frame's support, as
+        ``F[..., b, a, i] = ∂J[i, a]/∂v_b`` (``a``, ``b`` the support's velocity indices)."""
         if self.order < 2:
             raise RuntimeError(
                 "KinematicState was evaluated with order=1; second derivatives need 2"
@@ -224,7 +260,8 @@ class KinematicState:
                 raise self._missing(frame_id)
             raw = np.asarray(pin.getFrameKinematicHessian(self.model, self.data, frame_id, _LWA))
             n = raw.shape[-1]
-            flat = np.reshape(raw, (n, n, 6))
+            sup = self._support(frame_id)
+            flat = np.reshape(raw, (n, n, 6))[np.ix_(sup, sup)]
             self._flat[frame_id] = flat
         return flat
 
@@ -239,7 +276,8 @@ class KinematicState:
         n = flat.shape[-2]
         lead = flat.shape[:-3]
         m = np.reshape(np.reshape(flat, (*lead, n * n, 6)) @ weight[..., :, None], (*lead, n, n))
-        return np.asarray(self._GT @ np.swapaxes(m, -1, -2) @ self.G)
+        g = self._g_support(frame_id)
+        return np.asarray(g.T @ np.swapaxes(m, -1, -2) @ g)
 
     def weighted_second_derivative(
         self, frame_id: int, terms: Sequence[tuple[FloatArray, FloatArray, bool]]
