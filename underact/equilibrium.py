@@ -345,7 +345,7 @@ def solve_equilibrium(problem: EquilibriumProblem) -> Equilibrium:
         t = t_max
         while True:
             q_try = g.integrate(q, t * d)
-            st_try = g.state(q_try, order=1)
+            st_try = g.state(q_try)  # order 2: it is the next iterate's state if accepted
             c_try = problem.constraint_residual(st_try)
             phi = problem.energy(q_try, st_try) + rho * float(np.abs(c_try).sum())
             # Near the solution the merit changes by less than its rounding error: allow it.
@@ -365,10 +365,10 @@ def solve_equilibrium(problem: EquilibriumProblem) -> Equilibrium:
                 f"(|d|∞ {np.max(np.abs(d)):.3g})"
             )
             break
-        q = g.integrate(q, t * d)
+        q = q_try
         y = y + t * (y_new - y) if t < 1.0 else y_new
         z = z_new
-        state = g.state(q)
+        state = st_try
         c, jac = problem.constraints(state)
         grad = problem.energy_gradient(state)
     return _result(
@@ -832,10 +832,19 @@ def _solve_qp(
     return res, 2.0 * tau
 
 
+def _null_space(jac: FloatArray) -> FloatArray:
+    """Orthonormal basis of ``null(jac)`` (SciPy's ``null_space`` rank rule: singular values
+    above ``max(m, n) · eps · σ_max``)."""
+    _, sv, vh = np.linalg.svd(jac, full_matrices=True)
+    tol = max(jac.shape) * np.finfo(float).eps * (sv[0] if sv.size else 0.0)
+    rank = int(np.sum(sv > tol))
+    return np.asarray(vh[rank:].T)
+
+
 def _convexify(W: FloatArray, jac: FloatArray, floor: float) -> FloatArray:
     """Shift ``W`` so that its reduced Hessian on ``null(jac)`` has eigenvalues ≥ ``floor``."""
     W = 0.5 * (W + W.T)
-    Z = scipy.linalg.null_space(jac) if jac.shape[0] else np.eye(W.shape[0])
+    Z = _null_space(jac) if jac.shape[0] else np.eye(W.shape[0])
     if Z.shape[1] == 0:
         return W
     smallest = float(np.linalg.eigvalsh(Z.T @ W @ Z)[0])

@@ -35,10 +35,10 @@ class PlanarNoSlide(PlanarDiscContact):
         super().set_reference(state)
 
     def residual(self, state: KinematicState) -> FloatArray:
-        return self._rows(state, self._angle_row(state))[0]
+        return self._rows(state)[0]
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        return self._rows(state, self._angle_row(state))[1]
+        return self._rows(state)[1]
 
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         return self._curvature3(state, lam, 1.0)

@@ -243,14 +243,23 @@ class PlanarDiscContact(ContactModel):
         out = np.einsum("...k,...kab->...ab", lam, hess)
         return 0.5 * (out + np.swapaxes(out, -1, -2))
 
-    def _rows(
-        self, state: KinematicState, last: tuple[FloatArray, FloatArray, FloatArray | None]
-    ) -> tuple[FloatArray, FloatArray]:
-        """The two position rows and a third row ``last`` (value, gradient): ω and Ω."""
-        pos, jpos, _ = self._position_rows(state)
-        value = np.concatenate([pos, np.asarray(last[0])[..., None]], axis=-1)
-        jac = np.concatenate([jpos, last[1][..., None, :]], axis=-2)
-        return value, jac
+    def _rows(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
+        """ω and Ω: the two position rows and the contact's third row (:meth:`_third_row`)."""
+        key = (id(self), "rows")
+        out = state.memo.get(key)
+        if out is None:
+            pos, jpos, _ = self._position_rows(state)
+            value, grad, _ = self._third_row(state)
+            out = (
+                np.concatenate([pos, np.asarray(value)[..., None]], axis=-1),
+                np.concatenate([jpos, grad[..., None, :]], axis=-2),
+            )
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
+
+    def _third_row(self, state: KinematicState) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """The third row's value and gradient (rolling: equal arc lengths; welded: angle)."""
+        return self._angle_row(state)
 
     def _angle_row(
         self, state: KinematicState, second: bool = False

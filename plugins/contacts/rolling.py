@@ -31,7 +31,7 @@ class PlanarRolling(PlanarDiscContact):
     row_labels = ("x", "y", "roll")
     pad_shapes = ("flat", "cylinder", "sphere")
 
-    def _roll_row(
+    def _third_row(
         self, state: KinematicState, second: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         s = self._s(state)
@@ -44,10 +44,10 @@ class PlanarRolling(PlanarDiscContact):
         return value, jac, hess
 
     def residual(self, state: KinematicState) -> FloatArray:
-        return self._rows(state, self._roll_row(state))[0]
+        return self._rows(state)[0]
 
     def jacobian(self, state: KinematicState) -> FloatArray:
-        return self._rows(state, self._roll_row(state))[1]
+        return self._rows(state)[1]
 
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         return self._curvature3(state, lam, -self.sigma * self.obj.radius)
