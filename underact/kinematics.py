@@ -27,6 +27,7 @@ solved this way, see :func:`underact.equilibrium.solve_equilibria`).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -76,6 +77,14 @@ def frame_support(model: pin.Model, frame_id: int) -> NDArray[np.intp]:
         for v in range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)
     ]
     return np.array(out, dtype=np.intp)
+
+
+def _block(index: NDArray[np.intp]) -> tuple[Any, ...]:
+    """Index of the square block ``[index, index]``: slices when contiguous (a view)."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        sl = slice(int(index[0]), int(index[0]) + index.size)
+        return sl, sl
+    return np.ix_(index, index)
 
 
 def cross_matrix(v: FloatArray) -> FloatArray:
@@ -160,7 +169,7 @@ class KinematicState:
         jac = np.empty((len(frames), n_batch, 6, nvp))
         second = self.order >= 2
         sup = [self._support(f) for f in frames]
-        block = [np.ix_(v, v) for v in sup]
+        block = [_block(v) for v in sup]
         hess = [np.empty((n_batch, v.size, v.size, 6)) for v in sup] if second else []
         for k in range(n_batch):
             pin.computeJointJacobians(model, data, q_pin[k])
@@ -261,7 +270,7 @@ class KinematicState:
             raw = np.asarray(pin.getFrameKinematicHessian(self.model, self.data, frame_id, _LWA))
             n = raw.shape[-1]
             sup = self._support(frame_id)
-            flat = np.reshape(raw, (n, n, 6))[np.ix_(sup, sup)]
+            flat = np.array(np.reshape(raw, (n, n, 6))[_block(sup)])
             self._flat[frame_id] = flat
         return flat
 

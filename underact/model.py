@@ -213,11 +213,11 @@ class HandModel:
         if checker is None:
             return None
         geometry, data, names = checker
-        pin.computeDistances(self.pin_model, self._clearance_data, geometry, data, q_pin)
-        distances = [r.min_distance for r in data.distanceResults]
-        k = int(np.argmin(distances))
+        # returns the index of the closest pair
+        k = pin.computeDistances(self.pin_model, self._clearance_data, geometry, data, q_pin)
         pair = geometry.collisionPairs[k]
-        return float(distances[k]), f"{names[pair.first]} – {names[pair.second]}"
+        distance = data.distanceResults[k].min_distance
+        return float(distance), f"{names[pair.first]} – {names[pair.second]}"
 
     def _clearance_checker(self) -> tuple[Any, Any, list[str]] | None:
         if hasattr(self, "_clearance"):

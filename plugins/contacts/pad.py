@@ -42,7 +42,7 @@ class PadCurve:
     def _constant(v: FloatArray, s: float | FloatArray) -> FloatArray:
         if np.ndim(s) == 0:
             return v.copy()
-        return np.array(np.broadcast_to(v, (*np.shape(s), 3)))
+        return np.broadcast_to(v, (*np.shape(s), 3))  # read-only
 
     def normal(self, s: float | FloatArray) -> FloatArray:
         """Outward unit normal ``n(s)``."""
