@@ -2,67 +2,110 @@
 
     python benchmarks/bench.py [--quick]        (or: make bench)
 
-The baseline is given the same energy, constraints, analytic gradients and Jacobians, limits,
-and the same warm starts (a fair baseline, not a strawman). Planar problems only for SLSQP: the
-spatial object's Lie-group coordinates would need a retraction SLSQP does not have. Prints, per
-problem, time per equilibrium for each, the ratio, and the largest difference between the two
-solutions; writes ``benchmarks/results.json``; prints where one SQP iteration's time goes.
+The baseline is SciPy's SLSQP given the same energy, constraints, analytic gradients and
+Jacobians, limits and the same warm starts (a fair baseline, not a strawman); for the spatial
+object it works on the tangent ``δ`` of ``q = q₀ ⊕ δ`` with the exact chain rule
+(``pin.dIntegrate``). Prints, per problem, the time per equilibrium of each, the ratio and the
+largest difference between the two solutions; the map's nodes per second; the cold single
+equilibrium with its report; the start-up of ``underact --help``; the memory of a
+100,000-node map (a child process); and where one SQP iteration's time goes. Writes
+``benchmarks/results.json``. Times are the best of several repeats (this machine's timings
+vary by ±10 % from run to run).
 """
 
 from __future__ import annotations
 
 import json
+import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from scipy.optimize import minimize
 
 import underact
-from underact.equilibrium import build_equilibrium, solve_equilibrium
+from underact.analysis.sensitivity import analyse_sensitivity
+from underact.analysis.stability import analyse_stability
+from underact.equilibrium import (
+    EquilibriumProblem,
+    _convexify,
+    _solve_step,
+    build_equilibrium,
+    solve_batch,
+    solve_equilibrium,
+)
 from underact.grasping import initial_grasp
-from underact.manifold import map_manifold
+from underact.manifold import judge_batch, map_manifold, package_versions
 
 HERE = Path(__file__).resolve().parent
 
 
-def slsqp(problem, guess):  # type: ignore[no-untyped-def]
-    """Solve problem (20) with SciPy's SLSQP: same energy, constraints, analytic derivatives."""
+# ---------------------------------------------------------------------- the baseline
+def slsqp(problem: EquilibriumProblem, guess: np.ndarray) -> tuple[np.ndarray, bool, int]:
+    """Problem (20) by SLSQP on ``δ`` with ``q = guess ⊕ δ``: same functions, exact derivatives.
+
+    Returns the configuration, whether SLSQP reports success, and its iterations.
+    """
     g = problem.grasp
     lo, hi = g.limits()
+    x0 = g.difference(g.initial_guess_zero(), guess)
     bounds = [
-        (None if not np.isfinite(a) else a, None if not np.isfinite(b) else b)
-        for a, b in zip(lo, hi, strict=True)
+        (None if not np.isfinite(a) else a - b, None if not np.isfinite(c) else c - b)
+        for a, c, b in zip(lo, hi, x0, strict=True)
     ]
+    spatial = g.hand.motion == "spatial"
+    obj = g.object_v
+    # SLSQP stops when the objective changes by less than ftol (absolute); these energies are
+    # ~1e-3 J. Scaled by 30 its stopping test matches the 1e-10 N·m stationarity of ours on
+    # the soft flexure modes; unscaled it stops up to 1e-7 rad short, scaled by 1000 it stalls
+    # in rounding on the cold problems.
+    scale = 30.0
 
-    def fun(x):  # type: ignore[no-untyped-def]
-        return problem.energy(x)
+    def chain(delta: np.ndarray) -> np.ndarray:
+        """``∂(guess ⊕ δ)/∂δ`` as a map of tangents (identity but for a spatial object)."""
+        out = np.eye(g.nv)
+        if spatial:
+            q_obj = guess[g.object_q]
+            out[obj, obj] = pin.dIntegrate(g._lie, q_obj, delta[obj], pin.ARG1)
+        return out
 
-    def jac(x):  # type: ignore[no-untyped-def]
-        return problem.energy_gradient(g.state(x, order=1))
+    def at(delta: np.ndarray) -> tuple[np.ndarray, Any]:
+        q = g.integrate(guess, delta)
+        return q, g.state(q, order=1)
 
-    def cons(x):  # type: ignore[no-untyped-def]
-        return problem.constraint_residual(g.state(x, order=1))
+    def fun(delta: np.ndarray) -> float:
+        q, state = at(delta)
+        return scale * float(problem.energy(q, state))
 
-    def cons_jac(x):  # type: ignore[no-untyped-def]
-        return problem.constraints(g.state(x, order=1))[1]
+    def jac(delta: np.ndarray) -> np.ndarray:
+        _, state = at(delta)
+        return scale * problem.energy_gradient(state) @ chain(delta)
+
+    def cons(delta: np.ndarray) -> np.ndarray:
+        return problem.constraint_residual(at(delta)[1])
+
+    def cons_jac(delta: np.ndarray) -> np.ndarray:
+        return problem.constraints(at(delta)[1])[1] @ chain(delta)
 
     res = minimize(
         fun,
-        guess,
+        np.zeros(g.nv),
         jac=jac,
         method="SLSQP",
         bounds=bounds,
         constraints=[{"type": "eq", "fun": cons, "jac": cons_jac}],
         options={"ftol": 1e-16, "maxiter": 500},
     )
-    return res
+    return g.integrate(guess, res.x), bool(res.success), int(res.nit)
 
 
-def time_it(fn, repeat: int):  # type: ignore[no-untyped-def]
-    best = np.inf
-    out = None
+def best_of(fn: Any, repeat: int) -> tuple[float, Any]:
+    """Smallest wall time [s] of ``repeat`` calls, and the last result."""
+    best, out = np.inf, None
     for _ in range(repeat):
         t = time.perf_counter()
         out = fn()
@@ -70,160 +113,293 @@ def time_it(fn, repeat: int):  # type: ignore[no-untyped-def]
     return best, out
 
 
-def single(name: str, shape: str, contact: str, repeat: int) -> dict:  # type: ignore[type-arg]
+def pose_difference(grasp: Any, a: np.ndarray, b: np.ndarray, *, pose: bool = False) -> float:
+    """Largest coordinate difference [m, rad] between two configurations (``pose``: of the
+    object pose only)."""
+    d = np.abs(grasp.difference(a, b))
+    return float(np.max(d[grasp.object_v] if pose else d))
+
+
+# ---------------------------------------------------------------------- problems
+def single(name: str, shape: str, contact: str, repeat: int) -> dict[str, Any]:
+    """One equilibrium from the configuration of first contact (a cold start)."""
     hand = underact.load_hand(name)
     grasp = underact.Grasp(hand, underact.parse_object(shape), contact)
     ig = initial_grasp(grasp)
-    problem = build_equilibrium(grasp, ig.alpha, guess=ig.touch_q)  # from first contact
-    t_ours, eq = time_it(lambda: solve_equilibrium(problem), repeat)
-    row = {
-        "problem": f"{name} equilibrium ({shape}, from first contact)",
+    problem = build_equilibrium(grasp, ig.alpha, guess=ig.touch_q)
+    t_ours, eq = best_of(lambda: solve_equilibrium(problem), repeat)
+    t_base, (q, ok, nit) = best_of(lambda: slsqp(problem, ig.touch_q.copy()), repeat)
+    return {
+        "problem": f"{name} equilibrium, {shape}, {contact}, from first contact",
         "ms_ours": t_ours * 1e3,
         "iterations_ours": eq.iterations,
         "converged_ours": eq.converged,
+        "ms_slsqp": t_base * 1e3,
+        "iterations_slsqp": nit,
+        "converged_slsqp": ok,
+        "ratio_vs_slsqp": t_base / t_ours,
+        "max_difference": pose_difference(grasp, q, eq.q) if ok and eq.converged else None,
     }
-    if hand.motion == "planar":
-        t_base, res = time_it(lambda: slsqp(problem, ig.touch_q.copy()), repeat)
-        diff = np.abs(res.x - eq.q)
-        row.update(
-            {
-                "ms_slsqp": t_base * 1e3,
-                "ratio_vs_slsqp": t_base / t_ours,
-                "converged_slsqp": bool(res.success),
-                "iterations_slsqp": int(res.nit),
-                "max_difference": float(diff.max()),
-            }
-        )
-    return row
 
 
-def full_map(step: float, quick: bool) -> dict:  # type: ignore[type-arg]
+def cold_report(repeat: int) -> dict[str, Any]:
+    """A cold ihy-pinch equilibrium with its stability and sensitivities (the report's core)."""
+    hand = underact.load_hand("ihy-pinch")
+    grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=25mm"), "rolling")
+    ig = initial_grasp(grasp)
+    problem = build_equilibrium(grasp, ig.alpha, guess=ig.touch_q)
+
+    def run() -> None:
+        eq = solve_equilibrium(problem)
+        analyse_sensitivity(eq, analyse_stability(eq))
+
+    t, _ = best_of(run, repeat)
+    eq = solve_equilibrium(problem)
+    t_solve, _ = best_of(lambda: solve_equilibrium(problem), repeat)
+    t_stab, st = best_of(lambda: analyse_stability(eq), repeat)
+    t_sens, _ = best_of(lambda: analyse_sensitivity(eq, st), repeat)
+    return {
+        "problem": "ihy-pinch, 25 mm cylinder: cold equilibrium + stability + sensitivities",
+        "ms_total": t * 1e3,
+        "ms_solve": t_solve * 1e3,
+        "ms_stability": t_stab * 1e3,
+        "ms_sensitivity": t_sens * 1e3,
+        "iterations": eq.iterations,
+    }
+
+
+def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, Any]:
+    """The ihy-pinch map, 20 mm cylinder; SLSQP on its nodes from the same warm starts."""
     hand = underact.load_hand("ihy-pinch")
     grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
     root = initial_grasp(grasp).equilibrium
-    t = time.perf_counter()
-    m = map_manifold(grasp, root, step=step, alpha_range=(-0.02, 0.02))
-    seconds = time.perf_counter() - t
-    nodes = int(m.grid.shape[0])
-    row = {
+    problems: list[EquilibriumProblem] = []
+
+    def run() -> Any:
+        problems.clear()
+        return map_manifold(grasp, root, step=step, observe=problems.extend)
+
+    seconds, m = best_of(run, repeat)
+    nodes, stable = int(m.grid.shape[0]), int(m.stable.sum())
+    # the baseline: node j + 1 of the map is problems[j], with the warm start the map used
+    picked = (
+        range(len(problems))
+        if baseline_nodes is None
+        else range(min(len(problems), baseline_nodes))
+    )
+    t_base, ok_base = 0.0, 0
+    diff, diff_pose = [], []
+    for j in picked:
+        t = time.perf_counter()
+        q, ok, _ = slsqp(problems[j], problems[j].guess)
+        t_base += time.perf_counter() - t
+        ok_base += ok
+        if ok and m.reason[j + 1] != "not converged":
+            diff.append(pose_difference(grasp, q, m.q[j + 1]))
+            diff_pose.append(pose_difference(grasp, q, m.q[j + 1], pose=True))
+    ms_ours = 1e3 * seconds / nodes
+    ms_base = 1e3 * t_base / max(len(picked), 1)
+    return {
         "problem": f"ihy-pinch map, 20 mm cylinder, {step * 1e3:g} mm step",
         "nodes": nodes,
-        "stable": int(m.stable.sum()),
+        "stable": stable,
         "seconds_ours": seconds,
         "nodes_per_second": nodes / seconds,
+        "stable_nodes_per_second": stable / seconds,
+        "ms_per_node_ours": ms_ours,
+        "ms_per_node_slsqp": ms_base,
+        "ratio_vs_slsqp": ms_base / ms_ours,
+        "max_difference": max(diff, default=0.0),
+        "max_difference_object_pose": max(diff_pose, default=0.0),
+        "nodes_within_1e-8": int(np.sum(np.array(diff) <= 1e-8)),
+        "baseline_nodes": len(picked),
+        "baseline_converged": ok_base,
+        "compared_nodes": len(diff),
     }
-    # baseline: the same nodes, each from its parent's equilibrium as the map did
-    sample = range(1, nodes) if not quick else range(1, min(nodes, 60))
-    t_base = 0.0
-    t_ours = 0.0
-    worst = 0.0
-    count = 0
-    for k in sample:
-        parent = m.parent[k]
-        problem = build_equilibrium(grasp, m.alpha[k], guess=m.q[parent])
-        t0 = time.perf_counter()
-        res = slsqp(problem, m.q[parent].copy())
-        t_base += time.perf_counter() - t0
-        t0 = time.perf_counter()
-        ours = solve_equilibrium(problem)
-        t_ours += time.perf_counter() - t0
-        count += 1
-        if res.success and ours.converged:
-            worst = max(worst, float(np.abs(res.x - ours.q).max()))
-    row.update(
-        {
-            "ms_per_node_slsqp": 1e3 * t_base / count,
-            "ms_per_node_ours_solve": 1e3 * t_ours / count,
-            "ratio_vs_slsqp": t_base / t_ours,
-            "max_difference": worst,
-            "baseline_nodes": count,
-        }
+
+
+def startup(repeat: int) -> dict[str, Any]:
+    """Wall time of ``underact --help`` in a fresh interpreter [ms]."""
+    exe = Path(sys.executable).with_name("underact")
+    cmd = (
+        [str(exe), "--help"]
+        if exe.exists()
+        else [sys.executable, "-m", "underact.cli.main", "--help"]
     )
-    return row
+    t, _ = best_of(lambda: subprocess.run(cmd, check=True, capture_output=True), repeat)
+    return {"command": "underact --help", "ms": t * 1e3}
 
 
-def profile_iteration() -> dict:  # type: ignore[type-arg]
-    """Where one SQP iteration's time goes (ihy-pinch, at the initial grasp)."""
-    from underact.equilibrium import _convexify, _solve_step
+def memory(nodes: int) -> dict[str, Any]:
+    """Peak memory of a map of ``nodes`` nodes, in a child process, above the same process
+    before the map [MB]."""
+    out = subprocess.run(
+        [sys.executable, __file__, "--memory-child", str(nodes)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
+
+def _memory_child(nodes: int) -> None:
     hand = underact.load_hand("ihy-pinch")
-    grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=25mm"), "rolling")
-    eq = initial_grasp(grasp).equilibrium
+    grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
+    root = initial_grasp(grasp).equilibrium
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB → MB (Linux)
+    t = time.perf_counter()
+    m = map_manifold(grasp, root, step=0.00002, max_nodes=nodes)
+    seconds = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    arrays = sum(
+        a.nbytes for a in (m.grid, m.q, m.lam, m.mu, m.friction, m.margin, m.min_normal, m.parent)
+    )
+    print(
+        json.dumps(
+            {
+                "nodes": int(m.grid.shape[0]),
+                "stable": int(m.stable.sum()),
+                "step_mm": 0.02,
+                "seconds": seconds,
+                "peak_rss_mb_before": before,
+                "peak_rss_mb_after": after,
+                "map_mb": after - before,
+                "map_arrays_mb": arrays / 1e6,
+            }
+        )
+    )
+
+
+def profile(repeat: int) -> dict[str, Any]:
+    """Where one SQP iteration goes, one problem alone and per node of a map level."""
+    hand = underact.load_hand("ihy-pinch")
+    grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
+    ig = initial_grasp(grasp)
+    eq = ig.equilibrium
     p = eq.problem
-    n = 200
-    t = time.perf_counter()
-    for _ in range(n):
-        state = grasp.state(eq.q)
-    kin = (time.perf_counter() - t) / n
-    t = time.perf_counter()
-    for _ in range(n):
-        state = grasp.state(eq.q)  # a fresh state: no results memoised from the last pass
-        c, jac = p.constraints(state)
-        grad = p.energy_gradient(state)
-        W = p.lagrangian_hessian(state, eq.lam, eq.mu)
-    der = (time.perf_counter() - t) / n - kin
+
+    def parts(q: np.ndarray, lam: np.ndarray, mu: np.ndarray, n: int) -> dict[str, float]:
+        t_kin, _ = best_of(lambda: grasp.state(q), repeat * 20)
+
+        def first() -> Any:
+            state = grasp.state(q)
+            return state, p.constraints(state), p.energy_gradient(state)
+
+        t_first, (state, (c, jac), grad) = best_of(first, repeat * 20)
+        t_curv, W = best_of(lambda: p.lagrangian_hessian(state, lam, mu), repeat * 20)
+        return {
+            "kinematics_ms": t_kin * 1e3 / n,
+            "residuals_jacobians_ms": (t_first - t_kin) * 1e3 / n,
+            "curvature_ms": t_curv * 1e3 / n,
+        }, (state, c, jac, grad, W)
+
+    one, (_, c, jac, grad, W) = parts(eq.q, eq.lam, eq.mu, 1)
     lo, hi = np.full(grasp.nv, -1e3), np.full(grasp.nv, 1e3)
-    t = time.perf_counter()
-    for _ in range(n):
-        Wc = _convexify(W, jac, p.settings.curvature_floor)
-        _solve_step(Wc, grad, jac, c, lo, hi, p.settings)
-    qp = (time.perf_counter() - t) / n
-    t = time.perf_counter()
-    for _ in range(20):
-        solve_equilibrium(build_equilibrium(grasp, p.alpha, guess=eq.q))
-    total = (time.perf_counter() - t) / 20
-    return {
-        "kinematics_ms": kin * 1e3,
-        "derivatives_ms": der * 1e3,
-        "qp_ms": qp * 1e3,
-        "one_converged_solve_ms": total * 1e3,
-    }
+
+    def step() -> Any:
+        return _solve_step(
+            _convexify(W, jac, p.settings.curvature_floor), grad, jac, c, lo, hi, p.settings
+        )
+
+    t_step, _ = best_of(step, repeat * 20)
+    one["kkt_step_ms"] = t_step * 1e3
+    t_solve, solved = best_of(
+        lambda: solve_equilibrium(build_equilibrium(grasp, p.alpha + 2.5e-4, guess=eq.q)),
+        repeat * 5,
+    )
+    one["one_iteration_ms"] = t_solve * 1e3 / max(solved.iterations, 1)
+    one["python_and_line_search_ms"] = one["one_iteration_ms"] - sum(
+        one[k] for k in ("kinematics_ms", "residuals_jacobians_ms", "curvature_ms", "kkt_step_ms")
+    )
+
+    # a map level: 40 nodes around the root, solved and judged as one batch
+    n = 40
+    rng = np.random.default_rng(0)
+    offsets = 2.5e-4 * rng.integers(-1, 2, size=(n, len(grasp.tendons)))
+    problems = [build_equilibrium(grasp, p.alpha + o, guess=eq.q) for o in offsets]
+    qs = np.array([eq.q] * n)
+    batch, _ = parts(qs, np.array([eq.lam] * n), np.array([eq.mu] * n), n)
+    t_batch, sols = best_of(lambda: solve_batch(problems), repeat)
+    its = np.mean([getattr(s, "equilibrium", s).iterations for s in sols])
+    t_judge, _ = best_of(lambda: judge_batch(sols), repeat)
+    batch["one_iteration_ms"] = t_batch * 1e3 / n / max(its, 1)
+    batch["judge_ms"] = t_judge * 1e3 / n
+    batch["iterations"] = float(its)
+    return {"single": one, "batch_per_node": batch}
 
 
 def main() -> int:
+    if "--memory-child" in sys.argv:
+        _memory_child(int(sys.argv[sys.argv.index("--memory-child") + 1]))
+        return 0
     quick = "--quick" in sys.argv
     repeat = 3 if quick else 10
     rows = [
         single("ihy-pinch", "cylinder:diameter=25mm", "rolling", repeat),
-        single("ihy-pinch-simple", "cylinder:diameter=25mm", "rolling", repeat),
         single("ihy-tripod", "sphere:diameter=25mm", "point", repeat),
     ]
-    mapped = full_map(0.001 if quick else 0.00025, quick)
-    prof = profile_iteration()
-    print(f"{'problem':62s} {'ours':>10s} {'SLSQP':>10s} {'ratio':>8s} {'max diff':>10s}")
+    mapped = full_map(0.001 if quick else 0.00025, 2 if quick else 5, 60 if quick else None)
+    cold = cold_report(repeat * 3)
+    start = startup(3 if quick else 7)
+    mem = memory(5_000 if quick else 100_000)
+    prof = profile(repeat)
+
+    print(f"{'problem':72s} {'ours':>9s} {'SLSQP':>9s} {'ratio':>7s} {'max diff':>9s}")
     for r in rows:
-        base = f"{r['ms_slsqp']:8.2f}ms" if "ms_slsqp" in r else "       n/a"
-        ratio = f"{r['ratio_vs_slsqp']:7.1f}x" if "ratio_vs_slsqp" in r else "     n/a"
-        diff = f"{r['max_difference']:.1e}" if "max_difference" in r else "n/a"
-        print(f"{r['problem']:62s} {r['ms_ours']:8.2f}ms {base} {ratio} {diff:>10s}")
-    print(
-        f"{mapped['problem']:62s} {mapped['ms_per_node_ours_solve']:8.2f}ms {mapped['ms_per_node_slsqp']:8.2f}ms "
-        f"{mapped['ratio_vs_slsqp']:7.1f}x {mapped['max_difference']:10.1e}  (per node, warm-started)"
-    )
-    print(
-        f"map: {mapped['nodes']} nodes ({mapped['stable']} stable) in {mapped['seconds_ours']:.2f} s = "
-        f"{mapped['nodes_per_second']:.0f} nodes/s (solve + stability judging)"
-    )
-    print(
-        "one SQP iteration: kinematics {kinematics_ms:.3f} ms, derivatives {derivatives_ms:.3f} ms, "
-        "QP/KKT step {qp_ms:.3f} ms; one converged warm solve {one_converged_solve_ms:.2f} ms".format(
-            **prof
+        diff = "n/a" if r["max_difference"] is None else f"{r['max_difference']:.1e}"
+        print(
+            f"{r['problem']:72s} {r['ms_ours']:7.2f}ms {r['ms_slsqp']:7.2f}ms "
+            f"{r['ratio_vs_slsqp']:6.1f}x {diff:>9s}"
         )
+    print(
+        f"{mapped['problem'] + ', per node (ours: solve + judge)':72s} "
+        f"{mapped['ms_per_node_ours']:7.3f}ms {mapped['ms_per_node_slsqp']:7.2f}ms "
+        f"{mapped['ratio_vs_slsqp']:6.1f}x {mapped['max_difference']:9.1e}"
     )
+    print(
+        f"map: {mapped['nodes']} nodes ({mapped['stable']} stable) in "
+        f"{mapped['seconds_ours'] * 1e3:.0f} ms = {mapped['nodes_per_second']:.0f} nodes/s, "
+        f"{mapped['stable_nodes_per_second']:.0f} stable nodes/s; SLSQP on "
+        f"{mapped['baseline_nodes']} of its nodes from the same warm starts: "
+        f"{mapped['nodes_within_1e-8']} of {mapped['compared_nodes']} agree within 1e-8 in every "
+        f"coordinate, the object pose within {mapped['max_difference_object_pose']:.1e} (m, rad)"
+    )
+    print(
+        f"cold ihy-pinch equilibrium + stability + sensitivities: {cold['ms_total']:.2f} ms "
+        f"(solve {cold['ms_solve']:.2f} ms in {cold['iterations']} iterations, stability "
+        f"{cold['ms_stability']:.2f} ms, sensitivities {cold['ms_sensitivity']:.2f} ms)"
+    )
+    print(f"start-up of underact --help: {start['ms']:.0f} ms")
+    print(
+        f"memory of a {mem['nodes']}-node map: {mem['map_mb']:.0f} MB above the process "
+        f"before it (arrays {mem['map_arrays_mb']:.0f} MB; {mem['seconds']:.1f} s)"
+    )
+    for name, label in (("single", "one problem"), ("batch_per_node", "per node of a batch")):
+        d = prof[name]
+        print(
+            f"one SQP iteration, {label}: kinematics {d['kinematics_ms']:.3f} ms, residuals and "
+            f"Jacobians {d['residuals_jacobians_ms']:.3f} ms, curvature {d['curvature_ms']:.3f} ms"
+            + (
+                f", KKT step {d['kkt_step_ms']:.3f} ms, Python and line search "
+                f"{d['python_and_line_search_ms']:.3f} ms"
+                if name == "single"
+                else f", judging {d['judge_ms']:.3f} ms"
+            )
+            + f"; whole iteration {d['one_iteration_ms']:.3f} ms"
+        )
     results = {
         "equilibrium": {
             "ms_ours": rows[0]["ms_ours"],
-            "ms_slsqp": rows[0].get("ms_slsqp"),
+            "ms_slsqp": rows[0]["ms_slsqp"],
             "problems": rows,
         },
-        "map": {
-            "nodes_per_second": mapped["nodes_per_second"],
-            "ratio_vs_slsqp": mapped["ratio_vs_slsqp"],
-            **mapped,
-        },
+        "map": mapped,
+        "cold_report": cold,
+        "startup": start,
+        "memory": mem,
         "profile": prof,
         "quick": quick,
-        "versions": underact.manifold.package_versions(),
+        "versions": package_versions(),
     }
     (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {HERE / 'results.json'}")

@@ -1,8 +1,8 @@
 r"""The reachable manifold (paper §4.3, METHOD §9) and actuator paths (Fig. 13).
 
 :func:`map_manifold` explores a grid of tendon inputs breadth-first from the initial grasp:
-each neighbour ``α ± h e_i`` is solved warm-started from its parent's equilibrium (moved by the
-first-order predictor ``(∂q/∂α) δα``) and joins
+each neighbour ``α ± h e_i`` is solved warm-started from its parent's equilibrium (moved by a
+predictor built from ``∂q/∂α``) and joins
 the map when it is a stable grasp (METHOD §5) — and, when asked, when its friction cost is at
 most ``max_friction``; its neighbours are then queued. Every node visited is recorded, the
 rejected ones with the reason. :func:`follow` drives the tendons along a piecewise-linear path
@@ -30,6 +30,7 @@ from underact.analysis.stability import MIN_NORMAL_FORCE, RANK_RTOL, analyse_sta
 from underact.equilibrium import (
     BatchSolution,
     Equilibrium,
+    EquilibriumProblem,
     SolverSettings,
     build_equilibrium,
     solve_batch,
@@ -556,6 +557,7 @@ def map_manifold(
     settings: SolverSettings | None = None,
     progress: Callable[[int, int], None] | None = None,
     meta: dict[str, Any] | None = None,
+    observe: Callable[[Sequence[EquilibriumProblem]], None] | None = None,
 ) -> ReachableMap:
     """Breadth-first search of the tendon-input grid from the equilibrium ``root``.
 
@@ -567,13 +569,18 @@ def map_manifold(
         alpha_range: Bounds on every tendon's offset from the origin [m].
         max_nodes: Stop after visiting this many nodes.
         settings: Solver settings.
-        progress: Called as ``progress(visited, queued)`` after every node.
+        progress: Called as ``progress(visited, queued)`` after every level of the search.
         meta: Extra self-description for the saved map.
+        observe: Called with each level's problems (with their warm starts) before they are
+            solved; problem ``j`` over all calls is node ``j + 1`` of the map (benchmarks).
 
-    Each node is solved warm-started from its parent's equilibrium moved by the first-order
-    predictor ``(∂q/∂α) δα`` of (12), computed from the parent's KKT system; it joins the map when
+    Each node is solved warm-started from its parent's equilibrium moved by the predictor
+    (:func:`_predictor_move`: first order from ``∂q/∂α`` of (12), from the parent's KKT system,
+    or the cubic through the parent and the node behind it); it joins the map when
     :func:`judge` keeps it, and then its ``2 n_tendons`` neighbours are queued (each grid node
-    is visited once).
+    is visited once). The search goes level by level, each level's nodes solved as one batch
+    (:func:`~underact.equilibrium.solve_batch`, :func:`judge_batch`); the visiting order and the
+    parents are those of a node-by-node breadth-first search.
     """
     if not step > 0:
         raise InvalidArgumentError(f"--step {step:g} m: must be > 0")
@@ -646,6 +653,8 @@ def map_manifold(
             )
             for nb, guess in zip(cells, guesses, strict=True)
         ]
+        if observe is not None:
+            observe(problems)
         nodes = judge_batch(solve_batch(problems), max_friction=max_friction)
         previous = {c: (q, t) for c, _, q, t in frontier if t is not None}
         frontier = []
