@@ -691,55 +691,59 @@ def map_manifold(
 
 
 class _NodeTable:
-    """The visited nodes, stored as rows of numbers (no solver objects are kept)."""
+    """The visited nodes, stored as rows of preallocated arrays that double when full (no
+    solver objects are kept: a 100,000-node map is its numbers)."""
 
     def __init__(self, grasp: Grasp) -> None:
         self.grasp = grasp
-        self.grid: list[tuple[int, ...]] = []
-        self.parent: list[int] = []
-        self.q: list[FloatArray] = []
-        self.lam: list[FloatArray] = []
-        self.mu: list[FloatArray] = []
-        self.scalars: list[tuple[float, float, float, float]] = []
+        self.size = 0
+        n_t, m_c = len(grasp.tendons), grasp.n_contact_rows
+        # one row per node: grid, parent | q, lam, mu, friction, margin, min_normal, clearance
+        self._ints = np.zeros((64, n_t + 1), dtype=np.int64)
+        self._floats = np.zeros((64, grasp.nq + m_c + n_t + 4))
         self.reason: list[str] = []
 
     def __len__(self) -> int:
-        return len(self.grid)
+        return self.size
 
     def add(self, cell: tuple[int, ...], parent: int, node: NodeResult) -> int:
-        eq = node.equilibrium
-        g = self.grasp
-        self.grid.append(cell)
-        self.parent.append(parent)
+        if self.size == len(self._ints):
+            self._ints = np.concatenate([self._ints, np.zeros_like(self._ints)])
+            self._floats = np.concatenate([self._floats, np.zeros_like(self._floats)])
+        eq, g, k = node.equilibrium, self.grasp, self.size
+        self._ints[k, :-1] = cell
+        self._ints[k, -1] = parent
+        row = self._floats[k]
+        nq, m_c = g.nq, g.n_contact_rows
         if eq.converged:
-            self.q.append(eq.q)
-            self.lam.append(eq.lam)
-            self.mu.append(eq.mu)
+            row[:nq] = eq.q
+            row[nq : nq + m_c] = eq.lam
+            row[nq + m_c : -4] = eq.mu
         else:
-            self.q.append(np.full(g.nq, np.nan))
-            self.lam.append(np.full(g.n_contact_rows, np.nan))
-            self.mu.append(np.full(len(g.tendons), np.nan))
-        self.scalars.append((node.friction, node.margin, node.min_normal, node.clearance))
+            row[:-4] = np.nan
+        row[-4:] = (node.friction, node.margin, node.min_normal, node.clearance)
         self.reason.append(node.reason)
-        return len(self.grid) - 1
+        self.size += 1
+        return k
 
     def to_map(self, meta: dict[str, Any], alpha0: FloatArray, step: float) -> ReachableMap:
-        n, g = len(self.grid), self.grasp
-        scalars = np.array(self.scalars, dtype=float).reshape(n, 4)
+        n, g = self.size, self.grasp
+        nq, m_c = g.nq, g.n_contact_rows
+        ints, floats = self._ints[:n], self._floats[:n]
         return ReachableMap(
             meta=meta,
             alpha0=alpha0,
             step=step,
-            grid=np.array(self.grid, dtype=np.int64).reshape(n, len(g.tendons)),
-            q=np.array(self.q).reshape(n, g.nq),
-            lam=np.array(self.lam).reshape(n, g.n_contact_rows),
-            mu=np.array(self.mu).reshape(n, len(g.tendons)),
-            friction=scalars[:, 0],
-            margin=scalars[:, 1],
-            min_normal=scalars[:, 2],
-            parent=np.array(self.parent, dtype=np.int64),
+            grid=ints[:, :-1].copy(),
+            q=floats[:, :nq].copy(),
+            lam=floats[:, nq : nq + m_c].copy(),
+            mu=floats[:, nq + m_c : -4].copy(),
+            friction=floats[:, -4].copy(),
+            margin=floats[:, -3].copy(),
+            min_normal=floats[:, -2].copy(),
+            parent=ints[:, -1].copy(),
             reason=np.array(self.reason, dtype="U32"),
-            clearance=scalars[:, 3],
+            clearance=floats[:, -1].copy(),
         )
 
 
