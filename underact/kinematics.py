@@ -308,14 +308,14 @@ class KinematicState:
         rot = self.rotation(frame_id)
         omega = self.jacobian(frame_id)[..., 3:, :]
         w6 = np.zeros((*self.shape, 6))  # (linear; angular) weight on the frame's Hessian
-        y = np.zeros((*self.shape, 3, self.nv))
+        m = np.zeros((*self.shape, 3, 3))  # ω_a·((ω_b × r) × w) = ω_aᵀ [w]× [r]× ω_b
         for local, weight, point in terms:
             rx = cross_matrix(matvec(rot, local))
             w6[..., 3:] += matvec(rx, weight)  # r × w
             if point:
                 w6[..., :3] += weight
-            y += cross_matrix(weight) @ (rx @ omega)  # (ω_b × r) × w = w × (r × ω_b)
-        return self.weighted_hessian(frame_id, w6) + np.swapaxes(omega, -1, -2) @ y
+            m += cross_matrix(weight) @ rx
+        return self.weighted_hessian(frame_id, w6) + omega.swapaxes(-1, -2) @ (m @ omega)
 
     # ------------------------------------------------------------------ points and vectors
     def point(self, frame_id: int, local: FloatArray) -> FloatArray:
