@@ -711,10 +711,12 @@ def _kkt(
     """Solve ``min ½dᵀWd + gᵀd`` s.t. ``J d = rhs_c``, ``d[fixed] = values`` exactly (LU);
     ``None`` if the KKT matrix is singular."""
     n, m, k = W.shape[0], J.shape[0], fixed.size
-    E = np.zeros((k, n))
-    E[np.arange(k), fixed] = 1.0
-    A = np.vstack([J, E])
-    kkt = np.block([[W, A.T], [A, np.zeros((m + k, m + k))]])
+    kkt = np.zeros((n + m + k, n + m + k))
+    kkt[:n, :n] = W
+    kkt[n : n + m, :n] = J
+    kkt[:n, n : n + m] = J.T
+    kkt[n + m + np.arange(k), fixed] = 1.0
+    kkt[fixed, n + m + np.arange(k)] = 1.0
     rhs = np.concatenate([-g, rhs_c, values])
     with warnings.catch_warnings():
         warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # ill-conditioned: no
