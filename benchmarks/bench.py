@@ -73,9 +73,19 @@ def slsqp(problem: EquilibriumProblem, guess: np.ndarray) -> tuple[np.ndarray, b
             out[obj, obj] = pin.dIntegrate(g._lie, q_obj, delta[obj], pin.ARG1)
         return out
 
+    cache: dict[bytes, tuple[np.ndarray, Any]] = {}
+
     def at(delta: np.ndarray) -> tuple[np.ndarray, Any]:
-        q = g.integrate(guess, delta)
-        return q, g.state(q, order=1)
+        """The configuration and its kinematics, evaluated once per iterate (SLSQP asks for
+        the energy, the constraints and their derivatives at the same point)."""
+        key = delta.tobytes()
+        hit = cache.get(key)
+        if hit is None:
+            q = g.integrate(guess, delta)
+            hit = (q, g.state(q, order=1))
+            cache.clear()
+            cache[key] = hit
+        return hit
 
     def fun(delta: np.ndarray) -> float:
         q, state = at(delta)
