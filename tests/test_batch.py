@@ -108,3 +108,27 @@ def test_weighted_second_derivatives_contract_the_full_ones(
         parts = state.weighted_second_derivative(frame, [(local, w, True)])
         parts = parts + state.weighted_second_derivative(frame, [(2 * local, w6[..., :3], False)])
         np.testing.assert_allclose(both, parts, atol=1e-12)
+
+
+def test_angle_curvature_split_matches_the_full_angle_hessian(rng: np.random.Generator) -> None:
+    """``∂²atan2`` = weight·∂²v + first-order part, for vectors whose length changes too."""
+    from underact.plugins.contacts.base import angle_derivatives
+    from underact.plugins.contacts.planar import _angle_first_order, _angle_weight
+
+    nv = 5
+    v = rng.standard_normal((4, 3))
+    jac = rng.standard_normal((4, 3, nv))
+    hess = rng.standard_normal((4, 3, nv, nv))
+    hess = 0.5 * (hess + np.swapaxes(hess, -1, -2))
+    o = rng.standard_normal((4, 3))
+    jo = rng.standard_normal((4, 3, nv))
+    ho = rng.standard_normal((4, 3, nv, nv))
+    ho = 0.5 * (ho + np.swapaxes(ho, -1, -2))
+    want = angle_derivatives(v, jac, hess)[2] - angle_derivatives(o, jo, ho)[2]
+    got = np.einsum("...k,...kab->...ab", _angle_weight(v), hess) - np.einsum(
+        "...k,...kab->...ab", _angle_weight(o), ho
+    )
+    first = _angle_first_order(v, jac, o, jo)
+    assert first is not None
+    got = got + 0.5 * (first + np.swapaxes(first, -1, -2))
+    np.testing.assert_allclose(got, want, atol=1e-10)

@@ -146,7 +146,7 @@ class Grasp:
         self.coordinates = self._coordinates()
         self.n_contact_rows = sum(c.rows for c in self.contacts)
         self._pin_data = hand.pin_model.createData()
-        self._supports = {f: frame_support(hand.pin_model, f) for f in self.frames}
+        self._supports = {f: frame_support(hand.pin_model, f, self.G) for f in self.frames}
         if hand.motion == "spatial":
             self._lie = pin.Model()
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")

@@ -27,6 +27,7 @@ solved this way, see :func:`underact.equilibrium.solve_equilibria`).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -66,17 +67,36 @@ def _hessian_layout(raw: FloatArray) -> FloatArray:
     return np.ascontiguousarray(np.moveaxis(flat, (-3, -2, -1), (-1, -2, -3)))
 
 
-def frame_support(model: pin.Model, frame_id: int) -> NDArray[np.intp]:
-    """Velocity indices of the joints that move the frame (its Jacobian's and kinematic
-    Hessian's only non-zero columns)."""
+@dataclass(frozen=True)
+class FrameSupport:
+    """The joints that move a frame: its Jacobian's and kinematic Hessian's only non-zero
+    columns.
+
+    Attributes:
+        index: Their Pinocchio velocity indices.
+        G: The rows of ``G = ∂v_pin/∂q`` there.
+        block: Index of the ``[index, index]`` block of an ``(nv_pin, nv_pin)`` array (slices
+            when the indices are contiguous, so that taking it is a view).
+    """
+
+    index: NDArray[np.intp]
+    G: FloatArray
+    block: tuple[Any, ...]
+
+
+def frame_support(model: pin.Model, frame_id: int, G: FloatArray) -> FrameSupport:
+    """The :class:`FrameSupport` of a frame, for grasp coordinates with ``∂v_pin/∂q = G``."""
     joint = model.frames[frame_id].parentJoint
-    out = [
-        v
-        for j in model.supports[joint]
-        if j > 0
-        for v in range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)
-    ]
-    return np.array(out, dtype=np.intp)
+    index = np.array(
+        [
+            v
+            for j in model.supports[joint]
+            if j > 0
+            for v in range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)
+        ],
+        dtype=np.intp,
+    )
+    return FrameSupport(index, G[index], _block(index))
 
 
 def _block(index: NDArray[np.intp]) -> tuple[Any, ...]:
@@ -128,7 +148,7 @@ class KinematicState:
         *,
         order: int = 2,
         frames: Sequence[int] | None = None,
-        supports: Mapping[int, NDArray[np.intp]] | None = None,
+        supports: Mapping[int, FrameSupport] | None = None,
     ) -> None:
         self.model = model
         self.data = data
@@ -145,7 +165,6 @@ class KinematicState:
         # Pinocchio's Hessian buffer on the frame's support, (..., s, s, 6), with G's rows there
         self._flat: dict[int, FloatArray] = {}
         self._supports = supports or {}
-        self._G_support: dict[int, FloatArray] = {}
         self._rot: dict[int, FloatArray] = {}
         self._trans: dict[int, FloatArray] = {}
         #: Per-state scratch space for plugins: results reused by residual, Jacobian and
@@ -169,8 +188,8 @@ class KinematicState:
         jac = np.empty((len(frames), n_batch, 6, nvp))
         second = self.order >= 2
         sup = [self._support(f) for f in frames]
-        block = [_block(v) for v in sup]
-        hess = [np.empty((n_batch, v.size, v.size, 6)) for v in sup] if second else []
+        block = [v.block for v in sup]
+        hess = [np.empty((n_batch, v.index.size, v.index.size, 6)) for v in sup] if second else []
         for k in range(n_batch):
             pin.computeJointJacobians(model, data, q_pin[k])
             pin.updateFramePlacements(model, data)
@@ -244,17 +263,16 @@ class KinematicState:
             self._hess[frame_id] = hess
         return hess
 
-    def _support(self, frame_id: int) -> NDArray[np.intp]:
+    def _support(self, frame_id: int) -> FrameSupport:
         sup = self._supports.get(frame_id)
-        return np.arange(self.model.nv) if sup is None else sup
+        if sup is None:  # a frame the grasp did not declare: the whole model
+            index = np.arange(self.model.nv)
+            sup = FrameSupport(index, self.G, (slice(None), slice(None)))
+        return sup
 
     def _g_support(self, frame_id: int) -> FloatArray:
         """Rows of ``G`` on the frame's support."""
-        g = self._G_support.get(frame_id)
-        if g is None:
-            g = self.G[self._support(frame_id)]
-            self._G_support[frame_id] = g
-        return g
+        return self._support(frame_id).G
 
     def _raw_hessian(self, frame_id: int) -> FloatArray:
         """Pinocchio's kinematic Hessian buffer on the frame's support, as
@@ -269,8 +287,7 @@ class KinematicState:
                 raise self._missing(frame_id)
             raw = np.asarray(pin.getFrameKinematicHessian(self.model, self.data, frame_id, _LWA))
             n = raw.shape[-1]
-            sup = self._support(frame_id)
-            flat = np.array(np.reshape(raw, (n, n, 6))[_block(sup)])
+            flat = np.array(np.reshape(raw, (n, n, 6))[self._support(frame_id).block])
             self._flat[frame_id] = flat
         return flat
 

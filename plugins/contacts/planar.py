@@ -152,7 +152,9 @@ class PlanarDiscContact(ContactModel):
         out += state.weighted_second_derivative(
             obj, [(np.zeros(3), w, True), (np.array([1.0, 0.0, 0.0]), -k3 * v, False)]
         )
-        out += k3[..., None] * (_angle_first_order(n, jn) - _angle_first_order(o, jo))
+        first = _angle_first_order(n, jn, o, jo)
+        if first is not None:
+            out += k3[..., None] * first
         if index is not None:  # ∂²/∂s∂q = ω × R r', ∂²/∂s² = R r'' for p (r = point) and n
             mixed = np.einsum(
                 "...k,...ka->...a", w_p, state.vector_jacobian(pad, curve.dpoint(s))
@@ -274,16 +276,30 @@ class PlanarDiscContact(ContactModel):
 def _angle_weight(v: FloatArray) -> FloatArray:
     """``(−v_y, v_x, 0)/(v_x² + v_y²)``: ``∂²atan2(v_y, v_x)`` is this weight on ``∂²v`` plus
     first-order terms."""
-    r2 = v[..., 0] ** 2 + v[..., 1] ** 2
-    return np.stack([-v[..., 1] / r2, v[..., 0] / r2, np.zeros_like(r2)], axis=-1)
+    out = np.zeros(v.shape)
+    r2 = v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]
+    out[..., 0] = -v[..., 1] / r2
+    out[..., 1] = v[..., 0] / r2
+    return out
 
 
-def _angle_first_order(v: FloatArray, jac: FloatArray) -> FloatArray:
-    """The part of ``∂²atan2(v_y, v_x)`` made of first derivatives, up to an antisymmetric
-    term (the caller symmetrises): ``−(x ∇y − y ∇x) ⊗ ∇(x² + y²) / (x² + y²)²``."""
-    x, y = v[..., 0, None], v[..., 1, None]
-    jx, jy = jac[..., 0, :], jac[..., 1, :]
-    r2 = x * x + y * y
-    num = (x * jy - y * jx) / (r2 * r2)
-    dr2 = 2.0 * (x * jx + y * jy)
-    return np.asarray(-num[..., :, None] * dr2[..., None, :])
+def _angle_first_order(
+    n: FloatArray, jn: FloatArray, o: FloatArray, jo: FloatArray
+) -> FloatArray | None:
+    """The first-order part of ``∂²γ − ∂²ψ`` (``γ, ψ = atan2`` of ``n``, ``o``), up to an
+    antisymmetric term (the caller symmetrises): ``−(x ∇y − y ∇x) ⊗ ∇(x² + y²) / (x² + y²)²``
+    for each. ``None`` when it vanishes: a vector fixed on a link of a planar hand turns about
+    z only, so its in-plane length is constant and ``∇(x² + y²) = 0`` (up to rounding); only a
+    pad whose normal leaves the plane as ``s`` changes has this term."""
+    out = None
+    for v, jac, sign in ((n, jn, 1.0), (o, jo, -1.0)):
+        x, y = v[..., 0, None], v[..., 1, None]
+        jx, jy = jac[..., 0, :], jac[..., 1, :]
+        dr2 = 2.0 * (x * jx + y * jy)
+        if np.max(np.abs(dr2), initial=0.0) <= 1e-12:
+            continue
+        r2 = x * x + y * y
+        num = (x * jy - y * jx) / (r2 * r2)
+        term = -sign * num[..., :, None] * dr2[..., None, :]
+        out = term if out is None else out + term
+    return out
