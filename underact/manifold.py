@@ -14,6 +14,7 @@ A :class:`ReachableMap` saves to a versioned, self-describing ``.npz`` file, wri
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import time
@@ -319,13 +320,19 @@ def _rotation_angles(quats: FloatArray) -> FloatArray:
 
 def package_versions() -> dict[str, str]:
     """Versions of underact and its numerical stack, for the map's self-description."""
-    out = {}
+    return dict(_package_versions())
+
+
+@functools.cache
+def _package_versions() -> tuple[tuple[str, str], ...]:
+    # read once per process: the metadata look-ups take ~10 ms, as long as a small map
+    out = []
     for name in ("underact", "pin", "proxsuite", "numpy", "scipy"):
         try:
-            out[name] = metadata.version(name)
+            out.append((name, metadata.version(name)))
         except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
+            out.append((name, "not installed"))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
