@@ -408,11 +408,11 @@ def solve_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution | 
 
     The fast path takes the same steps as :func:`solve_equilibrium` wherever that solver's
     step is an exact KKT solve (with the limits it reaches held, found by an active-set
-    iteration instead of ProxSuite) and its reduced Hessian is positive definite — the usual
-    case for warm-started map nodes — with the same ℓ1-merit line search. A problem that
-    leaves this path (an infeasible step, a convexity shift, too many iterations, a singular
-    KKT matrix) is solved again on its own by :func:`solve_equilibrium` from its guess, so
-    results never depend on the batching.
+    iteration instead of ProxSuite) — the usual case for warm-started map nodes — with the
+    same convexity shift and the same ℓ1-merit line search. A problem that leaves this path
+    (an infeasible step, an active set the iteration does not settle, too many iterations, a
+    singular KKT matrix) is solved again on its own by :func:`solve_equilibrium` from its
+    guess, so results never depend on the batching.
 
     The batch path needs every contact, tendon and joint model of the grasp to be batched
     (:attr:`Grasp.batched`), one grasp, wrench and settings, and no held coordinates;
@@ -522,12 +522,14 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         # one exact KKT step for every problem still going
         W, J, gr, cc = lag[going], jac[going], grad[going], c[going]
         nj = J.shape[1]
-        if nv > nj:  # the reduced Hessian must be positive definite (no convexity shift)
+        ok = np.ones(len(W), dtype=bool)
+        if nv > nj:  # shift W where its reduced Hessian is not positive definite (_convexify)
             basis = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0][:, :, nj:]
             reduced = np.swapaxes(basis, -1, -2) @ W @ basis
-            ok = np.linalg.eigvalsh(reduced)[:, 0] >= s.curvature_floor
-        else:
-            ok = np.ones(len(W), dtype=bool)
+            smallest = np.linalg.eigvalsh(reduced)[:, 0]
+            shift = np.where(smallest < s.curvature_floor, s.curvature_floor - smallest, 0.0)
+            if np.any(shift):
+                W = W + shift[:, None, None] * np.eye(nv)
         kkt = np.zeros((len(W), nv + nj, nv + nj))
         kkt[:, :nv, :nv] = W
         kkt[:, :nv, nv:] = np.swapaxes(J, -1, -2)
