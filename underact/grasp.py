@@ -145,6 +145,7 @@ class Grasp:
         self.G[hand.object_v_indices, self.object_v] = np.eye(hand.object_nv)
         self.coordinates = self._coordinates()
         self.n_contact_rows = sum(c.rows for c in self.contacts)
+        self._limits: tuple[FloatArray, FloatArray] | None = None
         self._pin_data = hand.pin_model.createData()
         self._supports = {f: frame_support(hand.pin_model, f, self.G) for f in self.frames}
         if hand.motion == "spatial":
@@ -180,14 +181,16 @@ class Grasp:
 
     def limits(self) -> tuple[FloatArray, FloatArray]:
         """Bounds on the tangent coordinates (joint limits, pad extents; object free)."""
-        lo = np.full(self.nv, -np.inf)
-        hi = np.full(self.nv, np.inf)
-        lo[: self.n_theta], hi[: self.n_theta] = self.hand.theta_limits()
-        for c in self.contacts:
-            if c.n_params:
-                sl = slice(c.param_index, c.param_index + c.n_params)
-                lo[sl], hi[sl] = c.param_bounds()
-        return lo, hi
+        if self._limits is None:  # fixed by the hand and the pads: assembled once
+            lo = np.full(self.nv, -np.inf)
+            hi = np.full(self.nv, np.inf)
+            lo[: self.n_theta], hi[: self.n_theta] = self.hand.theta_limits()
+            for c in self.contacts:
+                if c.n_params:
+                    sl = slice(c.param_index, c.param_index + c.n_params)
+                    lo[sl], hi[sl] = c.param_bounds()
+            self._limits = (lo, hi)
+        return self._limits[0].copy(), self._limits[1].copy()
 
     # ------------------------------------------------------------------ Lie group
     def to_pinocchio(self, q: FloatArray) -> FloatArray:

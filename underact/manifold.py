@@ -477,20 +477,21 @@ def _judge_fast(
             tangents[stable] = np.linalg.solve(kkt, rhs)[:, :nv]
     out: list[NodeResult | None] = []
     q_pin = g.to_pinocchio(q)
-    for i, b in enumerate(batch):
+    predicts = ((reasons == "") & np.all(np.isfinite(tangents), axis=(1, 2))).tolist()
+    numbers = zip(friction.tolist(), smallest.tolist(), weakest.tolist(), strict=True)
+    for i, (b, (f, margin, normal)) in enumerate(zip(batch, numbers, strict=True)):
         if not independent[i]:
             out.append(None)  # dependent constraints: the full analysis says how
             continue
         gap = g.hand.finger_clearance(q_pin[i])
-        tangent = tangents[i] if reasons[i] == "" and np.all(np.isfinite(tangents[i])) else None
         out.append(
             NodeResult(
                 b.equilibrium,
-                str(reasons[i]),
-                float(friction[i]),
-                float(smallest[i]),
-                float(weakest[i]),
-                tangent,
+                reasons[i],
+                f,
+                margin,
+                normal,
+                tangents[i] if predicts[i] else None,
                 gap[0] if gap is not None else float("nan"),
             )
         )
