@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from underact.equilibrium import Equilibrium
@@ -176,7 +175,7 @@ def analyse_stability(
         )
     )
 
-    sv = np.linalg.svd(J, compute_uv=False)
+    _, sv, vh = np.linalg.svd(J, full_matrices=True)
     full_rank = J.shape[0] <= J.shape[1] and sv[-1] > rank_rtol * sv[0]
     conditions.append(
         Condition(
@@ -188,7 +187,9 @@ def analyse_stability(
         )
     )
 
-    Z = scipy.linalg.null_space(J, rcond=rank_rtol)
+    # null(J): the right singular vectors past the rank (SciPy's null_space, rcond=rank_rtol)
+    rank = int(np.sum(sv > rank_rtol * sv[0])) if sv.size else 0
+    Z = vh[rank:].T
     reduced = Z.T @ S @ Z
     eig = np.linalg.eigvalsh(reduced) if Z.shape[1] else np.zeros(0)
     smallest = float(eig[0]) if eig.size else np.inf
