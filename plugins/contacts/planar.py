@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from underact.description.types import PadAnnotation
+from underact.kinematics import cross_matrix, matvec
 from underact.objects import ObjectShape
 from underact.plugins.contacts.base import (
     ContactForce,
@@ -155,15 +156,17 @@ class PlanarDiscContact(ContactModel):
         first = _angle_first_order(n, jn, o, jo)
         if first is not None:
             out += k3[..., None] * first
-        if index is not None:  # ∂²/∂s∂q = ω × R r', ∂²/∂s² = R r'' for p (r = point) and n
-            mixed = np.einsum(
-                "...k,...ka->...a", w_p, state.vector_jacobian(pad, curve.dpoint(s))
-            ) + np.einsum("...k,...ka->...a", w_n, state.vector_jacobian(pad, curve.dnormal(s)))
-            out[..., :, index] += mixed
-            out[..., index, :] += mixed
+        if index is not None:
+            # the pad parameter: ∂²x/∂s∂q_b = ω_b × R r', so w·(…) = (R r' × w)·ω_b, and
+            # ∂²x/∂s² = R r'' (x = p with r the pad point, x = n with r the normal)
+            rot = state.rotation(pad)
+            axis = matvec(cross_matrix(matvec(rot, curve.dpoint(s))), w_p) + matvec(
+                cross_matrix(matvec(rot, curve.dnormal(s))), w_n
+            )
+            mixed = (axis[..., None, :] @ state.jacobian(pad)[..., 3:, :])[..., 0, :]
+            out[..., :, index] += 2.0 * mixed  # symmetrised below: both the row and the column
             out[..., index, index] += np.sum(
-                w_p * state.vector(pad, curve.ddpoint(s))
-                + w_n * state.vector(pad, curve.ddnormal(s)),
+                w_p * matvec(rot, curve.ddpoint(s)) + w_n * matvec(rot, curve.ddnormal(s)),
                 axis=-1,
             )
         return 0.5 * (out + np.swapaxes(out, -1, -2))
