@@ -113,6 +113,21 @@ def slsqp(problem: EquilibriumProblem, guess: np.ndarray) -> tuple[np.ndarray, b
     return g.integrate(guess, res.x), bool(res.success), int(res.nit)
 
 
+def kkt_residual(problem: EquilibriumProblem, q: np.ndarray) -> tuple[float, float]:
+    """Stationarity with least-squares multipliers [N·m, N] and constraint violation [m, rad]
+    of a configuration: how far a solution is from satisfying (5), whoever found it. Limits
+    held are left out of the stationarity (their reactions are free)."""
+    g = problem.grasp
+    state = g.state(q, order=1)
+    c, jac = problem.constraints(state)
+    grad = problem.energy_gradient(state)
+    lo, hi = g.limits()
+    x = g.difference(g.initial_guess_zero(), q)
+    free = ~((x <= lo + 1e-9) | (x >= hi - 1e-9))
+    y = np.linalg.lstsq(jac[:, free].T, -grad[free], rcond=None)[0]
+    return float(np.max(np.abs(grad[free] + jac[:, free].T @ y))), float(np.max(np.abs(c)))
+
+
 def best_of(fn: Any, repeat: int) -> tuple[float, Any]:
     """Smallest wall time [s] of ``repeat`` calls, and the last result."""
     best, out = np.inf, None
@@ -198,7 +213,7 @@ def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, 
         else range(min(len(problems), baseline_nodes))
     )
     t_base, ok_base = 0.0, 0
-    diff, diff_pose = [], []
+    diff, diff_pose, kkt_base, kkt_ours = [], [], [], []
     for j in picked:
         t = time.perf_counter()
         q, ok, _ = slsqp(problems[j], problems[j].guess)
@@ -207,6 +222,8 @@ def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, 
         if ok and m.reason[j + 1] != "not converged":
             diff.append(pose_difference(grasp, q, m.q[j + 1]))
             diff_pose.append(pose_difference(grasp, q, m.q[j + 1], pose=True))
+            kkt_base.append(kkt_residual(problems[j], q))
+            kkt_ours.append(kkt_residual(problems[j], m.q[j + 1]))
     ms_ours = 1e3 * seconds / nodes
     ms_base = 1e3 * t_base / max(len(picked), 1)
     return {
@@ -222,6 +239,12 @@ def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, 
         "max_difference": max(diff, default=0.0),
         "max_difference_object_pose": max(diff_pose, default=0.0),
         "nodes_within_1e-8": int(np.sum(np.array(diff) <= 1e-8)),
+        # where the two differ, which one satisfies (5): the largest stationarity [N·m, N]
+        # and constraint violation [m, rad] of each solver's solutions
+        "stationarity_slsqp": max((k[0] for k in kkt_base), default=0.0),
+        "stationarity_ours": max((k[0] for k in kkt_ours), default=0.0),
+        "violation_slsqp": max((k[1] for k in kkt_base), default=0.0),
+        "violation_ours": max((k[1] for k in kkt_ours), default=0.0),
         "baseline_nodes": len(picked),
         "baseline_converged": ok_base,
         "compared_nodes": len(diff),
@@ -372,7 +395,10 @@ def main() -> int:
         f"{mapped['stable_nodes_per_second']:.0f} stable nodes/s; SLSQP on "
         f"{mapped['baseline_nodes']} of its nodes from the same warm starts: "
         f"{mapped['nodes_within_1e-8']} of {mapped['compared_nodes']} agree within 1e-8 in every "
-        f"coordinate, the object pose within {mapped['max_difference_object_pose']:.1e} (m, rad)"
+        f"coordinate, the object pose within {mapped['max_difference_object_pose']:.1e} (m, rad); "
+        f"largest stationarity / constraint violation: SLSQP {mapped['stationarity_slsqp']:.1e} / "
+        f"{mapped['violation_slsqp']:.1e}, ours {mapped['stationarity_ours']:.1e} / "
+        f"{mapped['violation_ours']:.1e}"
     )
     print(
         f"cold ihy-pinch equilibrium + stability + sensitivities: {cold['ms_total']:.2f} ms "
