@@ -120,15 +120,34 @@ def test_angle_curvature_split_matches_the_full_angle_hessian(rng: np.random.Gen
     jac = rng.standard_normal((4, 3, nv))
     hess = rng.standard_normal((4, 3, nv, nv))
     hess = 0.5 * (hess + np.swapaxes(hess, -1, -2))
-    o = rng.standard_normal((4, 3))
-    jo = rng.standard_normal((4, 3, nv))
-    ho = rng.standard_normal((4, 3, nv, nv))
-    ho = 0.5 * (ho + np.swapaxes(ho, -1, -2))
-    want = angle_derivatives(v, jac, hess)[2] - angle_derivatives(o, jo, ho)[2]
-    got = np.einsum("...k,...kab->...ab", _angle_weight(v), hess) - np.einsum(
-        "...k,...kab->...ab", _angle_weight(o), ho
-    )
-    first = _angle_first_order(v, jac, o, jo)
-    assert first is not None
+    want = angle_derivatives(v, jac, hess)[2]
+    got = np.einsum("...k,...kab->...ab", _angle_weight(v), hess)
+    first = _angle_first_order(v, jac)
     got = got + 0.5 * (first + np.swapaxes(first, -1, -2))
     np.testing.assert_allclose(got, want, atol=1e-10)
+
+
+def test_tilted_curved_pad_curvature_against_finite_differences(rng: np.random.Generator) -> None:
+    """A curved pad whose normal leaves the plane along the pad keeps the angle term that
+    in-plane pads drop: the planar curvature against second differences of the residual."""
+    from dataclasses import replace
+
+    g = planar_grasp("rolling", pad_shape="cylinder")
+    for c in g.contacts:
+        t0 = np.array(c.curve.t0) + np.array([0.0, 0.0, 0.3])
+        t0 /= np.linalg.norm(t0)
+        assert not c._normal_leaves_plane
+        assert type(c)(replace(c.pad, tangent=tuple(t0)), c.obj)._normal_leaves_plane
+        c.curve.t0 = t0
+        c._normal_leaves_plane = True  # as the contact sets it for such a pad
+    g.assemble()
+    q = g.close_contacts(slide=False).q
+    lam = rng.standard_normal(g.n_contact_rows)
+    curvature = g.contact_curvature(g.state(q), lam)
+    for _ in range(3):
+        v = rng.standard_normal(g.nv)
+        h = 1e-4
+        f = [lam @ g.contact_residual(g.state(g.integrate(q, k * h * v))) for k in (-1, 0, 1)]
+        assert v @ curvature @ v == pytest.approx(
+            (f[0] - 2 * f[1] + f[2]) / h**2, rel=1e-4, abs=1e-6
+        )

@@ -327,6 +327,9 @@ class KinematicState:
         w6 = np.zeros((*self.shape, 6))  # (linear; angular) weight on the frame's Hessian
         m = np.zeros((*self.shape, 3, 3))  # ω_a·((ω_b × r) × w) = ω_aᵀ [w]× [r]× ω_b
         for local, weight, point in terms:
+            if np.ndim(local) == 1 and not np.any(local):  # the frame origin: no rotation part
+                w6[..., :3] += weight
+                continue
             rx = cross_matrix(matvec(rot, local))
             w6[..., 3:] += matvec(rx, weight)  # r × w
             if point:

@@ -47,6 +47,14 @@ class PlanarDiscContact(ContactModel):
         self.gamma_ref = 0.0
         self.psi_ref = 0.0
         self.sigma = 1.0
+        # Whether the pad normal's in-plane length changes along the pad (a curved pad whose
+        # normal or tangent leaves the x-y plane): only then has ∂²γ a first-order part (links
+        # of a planar hand turn about z only, which keeps in-plane lengths; see
+        # _angle_first_order).
+        curve = self.curve
+        self._normal_leaves_plane = curve.rho > 0.0 and (
+            abs(curve.n0[2]) > 1e-12 or abs(curve.t0[2]) > 1e-12
+        )
 
     def _s_index(self) -> int | None:
         return self.param_index if self.n_params else None
@@ -139,7 +147,7 @@ class PlanarDiscContact(ContactModel):
         lam = np.asarray(lam)
         s, index = self._s(state), self._s_index()
         _, (n, jn, _) = self._pad_geometry(state)
-        _, _, _, o, jo, *_ = self._object_geometry(state)
+        o = self._object_geometry(state)[3]
         w = np.zeros((*state.shape, 3))
         w[..., :2] = lam[..., :2]
         k3 = kappa * lam[..., 2, None]
@@ -153,9 +161,8 @@ class PlanarDiscContact(ContactModel):
         out += state.weighted_second_derivative(
             obj, [(np.zeros(3), w, True), (np.array([1.0, 0.0, 0.0]), -k3 * v, False)]
         )
-        first = _angle_first_order(n, jn, o, jo)
-        if first is not None:
-            out += k3[..., None] * first
+        if self._normal_leaves_plane:
+            out += k3[..., None] * _angle_first_order(n, jn)
         if index is not None:
             # the pad parameter: ∂²x/∂s∂q_b = ω_b × R r', so w·(…) = (R r' × w)·ω_b, and
             # ∂²x/∂s² = R r'' (x = p with r the pad point, x = n with r the normal)
@@ -286,23 +293,14 @@ def _angle_weight(v: FloatArray) -> FloatArray:
     return out
 
 
-def _angle_first_order(
-    n: FloatArray, jn: FloatArray, o: FloatArray, jo: FloatArray
-) -> FloatArray | None:
-    """The first-order part of ``∂²γ − ∂²ψ`` (``γ, ψ = atan2`` of ``n``, ``o``), up to an
-    antisymmetric term (the caller symmetrises): ``−(x ∇y − y ∇x) ⊗ ∇(x² + y²) / (x² + y²)²``
-    for each. ``None`` when it vanishes: a vector fixed on a link of a planar hand turns about
-    z only, so its in-plane length is constant and ``∇(x² + y²) = 0`` (up to rounding); only a
-    pad whose normal leaves the plane as ``s`` changes has this term."""
-    out = None
-    for v, jac, sign in ((n, jn, 1.0), (o, jo, -1.0)):
-        x, y = v[..., 0, None], v[..., 1, None]
-        jx, jy = jac[..., 0, :], jac[..., 1, :]
-        dr2 = 2.0 * (x * jx + y * jy)
-        if np.max(np.abs(dr2), initial=0.0) <= 1e-12:
-            continue
-        r2 = x * x + y * y
-        num = (x * jy - y * jx) / (r2 * r2)
-        term = -sign * num[..., :, None] * dr2[..., None, :]
-        out = term if out is None else out + term
-    return out
+def _angle_first_order(v: FloatArray, jac: FloatArray) -> FloatArray:
+    """The first-order part of ``∂²atan2(v_y, v_x)``, up to an antisymmetric term (the caller
+    symmetrises): ``−(x ∇y − y ∇x) ⊗ ∇(x² + y²) / (x² + y²)²``. It vanishes when the in-plane
+    length of ``v`` is constant (``∇(x² + y²) = 0``): for any vector fixed on a link of a
+    planar hand, whose links turn about z only."""
+    x, y = v[..., 0, None], v[..., 1, None]
+    jx, jy = jac[..., 0, :], jac[..., 1, :]
+    r2 = x * x + y * y
+    num = (x * jy - y * jx) / (r2 * r2)
+    dr2 = 2.0 * (x * jx + y * jy)
+    return np.asarray(-num[..., :, None] * dr2[..., None, :])
