@@ -245,7 +245,9 @@ def build_equilibrium(
             f"({', '.join(t.label for t in grasp.tendons)})"
         )
     n_w = 3 if grasp.hand.motion == "planar" else 6
-    w = np.zeros(n_w) if wrench is None else np.asarray(wrench, dtype=float).reshape(-1)
+    w = np.zeros(n_w) if wrench is None else np.asarray(wrench, dtype=float)
+    if w.ndim != 1:
+        w = w.reshape(-1)
     if w.size != n_w:
         what = (
             "(f_x, f_y, τ_ψ)" if grasp.hand.motion == "planar" else "(f_x, f_y, f_z, τ_x, τ_y, τ_z)"
@@ -428,8 +430,8 @@ def solve_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution | 
         p.grasp is first.grasp
         and not p.fixed
         and p.use_contacts
-        and p.settings == first.settings
-        and np.array_equal(p.wrench, first.wrench)
+        and (p.settings is first.settings or p.settings == first.settings)
+        and (p.wrench is first.wrench or np.array_equal(p.wrench, first.wrench))
         for p in problems
     )
     out: list[BatchSolution | Equilibrium | None] = [None] * len(problems)

@@ -504,11 +504,13 @@ def _reduced_stiffness(S: FloatArray, J: FloatArray) -> tuple[NDArray[np.bool_],
     m, nv = J.shape[1], J.shape[2]
     if m > nv:
         return np.zeros(len(J), dtype=bool), np.full(len(J), np.inf)
-    _, sv, vh = np.linalg.svd(J, full_matrices=True)
+    sv = np.linalg.svd(J, compute_uv=False)
     independent = sv[:, -1] > RANK_RTOL * sv[:, 0]
     if m == nv:
         return independent, np.full(len(J), np.inf)
-    basis = np.swapaxes(vh[:, m:, :], -1, -2)
+    # null(J) from a complete QR of Jᵀ: the same space as the SVD's where J has full rank
+    # (elsewhere the node is judged by the full analysis)
+    basis = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0][:, :, m:]
     return independent, np.linalg.eigvalsh(np.swapaxes(basis, -1, -2) @ S @ basis)[:, 0]
 
 
