@@ -514,39 +514,51 @@ def _reduced_stiffness(S: FloatArray, J: FloatArray) -> tuple[NDArray[np.bool_],
     return independent, np.linalg.eigvalsh(np.swapaxes(basis, -1, -2) @ S @ basis)[:, 0]
 
 
-def _predictor_move(
+def _predict(
     grasp: Grasp,
-    parent_q: FloatArray,
-    tangent: FloatArray | None,
-    previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]],
-    cell: tuple[int, ...],
-    i: int,
-    sign: int,
+    frontier: Sequence[tuple[tuple[int, ...], int, FloatArray, FloatArray | None]],
+    which: Sequence[tuple[int, int, int]],
+    behind: Sequence[tuple[FloatArray, FloatArray] | None],
     step: float,
-) -> FloatArray | None:
-    r"""The predictor's ``δq`` from a parent at ``cell`` to its neighbour ``cell + sign·e_i``.
+) -> FloatArray:
+    r"""Warm starts of the next level: each candidate ``cell + sign·e_i`` of a frontier node.
 
-    First order, ``δq = h T_p u`` (``T = ∂q/∂α`` of (12), ``u = ±e_i``). When the node one
-    step behind the parent on the same line, ``b = cell − u``, is a stable node of the
-    previous level, the cubic through ``q_b, T_b u, q_p, T_p u`` (Hermite) extrapolated one
-    step:
+    From the parent ``p``, ``q_p ⊕ δq`` with ``δq = h T_p u`` to first order (``T = ∂q/∂α``
+    of (12), ``u = ±e_i``). When the node one step behind the parent on the same line,
+    ``b = p − u``, is a stable node of the previous level (``behind``), the cubic through
+    ``q_b, T_b u, q_p, T_p u`` (Hermite) extrapolated one step,
 
     .. math::  δq = 5\,(q_b ⊖ q_p) + h\,(4 T_p + 2 T_b)\,u ,
 
     an error of ``O(h⁴)`` instead of ``O(h²)``, so that one Newton step usually converges.
-    ``None`` without a tangent (the node starts from the parent itself).
+    A parent without a tangent, or a prediction that crosses a limit (the tangent is not valid
+    past one: it could land on another branch), gives the parent itself.
     """
-    if tangent is None:
-        return None
-    behind = list(cell)
-    behind[i] -= sign
-    back = previous.get(tuple(behind))
-    if back is None:
-        return tangent[:, i] * (sign * step)
-    q_b, t_b = back
-    return 5.0 * grasp.difference(parent_q, q_b) + (4.0 * tangent[:, i] + 2.0 * t_b[:, i]) * (
-        sign * step
-    )
+    n = len(which)
+    if n == 0:
+        return np.zeros((0, grasp.nq))
+    f = np.array([w[0] for w in which])
+    col = np.array([w[1] for w in which])
+    h = step * np.array([w[2] for w in which], dtype=float)
+    start = np.array([entry[2] for entry in frontier])[f]
+    has_tangent = np.array([entry[3] is not None for entry in frontier])[f]
+    zero_t = np.zeros((grasp.nv, len(grasp.tendons)))
+    tangents = np.array([zero_t if entry[3] is None else entry[3] for entry in frontier])
+    t_p = tangents[f, :, col]
+    move = h[:, None] * t_p
+    back = np.array([b is not None for b in behind]) & has_tangent
+    if back.any():
+        q_b = np.array([b[0] for b, use in zip(behind, back, strict=True) if use and b])
+        t_b = np.array([b[1] for b, use in zip(behind, back, strict=True) if use and b])
+        t_b = t_b[np.arange(len(t_b)), :, col[back]]
+        move[back] = 5.0 * grasp.difference(start[back], q_b) + h[back, None] * (
+            4.0 * t_p[back] + 2.0 * t_b
+        )
+    predicted = grasp.integrate(start, move)
+    lo, hi = grasp.limits()
+    x = grasp.difference(grasp.initial_guess_zero(), predicted)
+    use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
+    return np.asarray(np.where(use[:, None], predicted, start))
 
 
 def _check_friction(max_friction: float | None) -> None:
@@ -609,8 +621,6 @@ def map_manifold(
     table = _NodeTable(grasp)
     origin = (0,) * n_t
     seen = {origin}
-    lo_q, hi_q = grasp.limits()
-    zero = grasp.initial_guess_zero()
     first = judge(root, max_friction=max_friction)
     table.add(origin, -1, first)
     # Level by level: the stable nodes of one level queue the next, which is solved as one
@@ -623,9 +633,9 @@ def map_manifold(
     while frontier and len(table) < max_nodes:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
-        starts: list[FloatArray] = []
-        moves: list[FloatArray | None] = []
-        for cell, k, parent_q, tangent in frontier:
+        which: list[tuple[int, int, int]] = []  # (frontier entry, tendon, sign) per candidate
+        behind: list[tuple[FloatArray, FloatArray] | None] = []
+        for f, (cell, k, _, _) in enumerate(frontier):
             for i in range(n_t):
                 for sign in (1, -1):
                     n = list(cell)
@@ -640,19 +650,10 @@ def map_manifold(
                     seen.add(nb)
                     cells.append(nb)
                     parents.append(k)
-                    starts.append(parent_q)
-                    moves.append(
-                        _predictor_move(grasp, parent_q, tangent, previous, cell, i, sign, step)
-                    )
-        # predictor from the parent, q ⊕ δq, unless it crosses a limit (the tangent is not
-        # valid past one: it could land on another branch)
-        start = np.array(starts).reshape(len(cells), grasp.nq)
-        has_move = np.array([m is not None for m in moves], dtype=bool)
-        move = np.array([np.zeros(grasp.nv) if m is None else m for m in moves])
-        predicted = grasp.integrate(start, move.reshape(len(cells), grasp.nv))
-        x = grasp.difference(zero, predicted)
-        inside = has_move & np.all((x >= lo_q) & (x <= hi_q), axis=-1)
-        guesses = np.where(inside[:, None], predicted, start)
+                    which.append((f, i, sign))
+                    n[i] -= 2 * sign
+                    behind.append(previous.get(tuple(n)))
+        guesses = _predict(grasp, frontier, which, behind, step)
         problems = [
             build_equilibrium(
                 grasp,
