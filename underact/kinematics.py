@@ -109,7 +109,8 @@ def _block(index: NDArray[np.intp]) -> tuple[Any, ...]:
 
 def cross_matrix(v: FloatArray) -> FloatArray:
     """``[v]×`` such that ``[v]× w = v × w``; broadcasts over leading axes of ``v``."""
-    return np.reshape(v @ _CROSS, (*np.shape(v)[:-1], 3, 3))
+    v = np.asarray(v)
+    return (v @ _CROSS).reshape(*v.shape[:-1], 3, 3)
 
 
 def matvec(m: FloatArray, v: FloatArray) -> FloatArray:

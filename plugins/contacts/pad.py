@@ -9,7 +9,8 @@ The pad's contact parameter ``s`` is arc length from the pad's reference point `
 * a ``sphere`` of radius 0 is a point: :math:`r(s) = x_0`.
 
 Every method takes ``s`` as a number or as an array of shape ``(B,)`` (a batch of
-configurations) and returns ``(3,)`` or ``(B, 3)``.
+configurations) and returns ``(3,)`` or ``(B, 3)`` — or ``(3,)`` for a batch where the value
+does not depend on ``s`` (it broadcasts; callers must not write into it).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class PadCurve:
     def _constant(v: FloatArray, s: float | FloatArray) -> FloatArray:
         if np.ndim(s) == 0:
             return v.copy()
-        return np.broadcast_to(v, (*np.shape(s), 3))  # read-only
+        return v  # the same for every configuration of a batch: (3,) broadcasts
 
     def normal(self, s: float | FloatArray) -> FloatArray:
         """Outward unit normal ``n(s)``."""
