@@ -139,17 +139,22 @@ class EquilibriumProblem:
             hess -= np.einsum("k,...kab->...ab", self.wrench[:3], hp)
         return hess
 
-    def constraints(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
-        """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]``."""
+    def constraints(
+        self, state: KinematicState, alpha: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]`` (``alpha``: other inputs than
+        the problem's, e.g. one row per configuration of a batch)."""
         g = self.grasp
         if self.use_contacts:
-            return self.constraint_residual(state), g.constraint_jacobian(state)
-        return g.tendon_lengths(state) - self.alpha, g.actuation_jacobian(state)
+            return self.constraint_residual(state, alpha), g.constraint_jacobian(state)
+        return self.constraint_residual(state, alpha), g.actuation_jacobian(state)
 
-    def constraint_residual(self, state: KinematicState) -> FloatArray:
+    def constraint_residual(
+        self, state: KinematicState, alpha: FloatArray | None = None
+    ) -> FloatArray:
         """Residual ``[ω; a − α]`` alone (no Jacobian: for the line search)."""
         g = self.grasp
-        lengths = g.tendon_lengths(state) - self.alpha
+        lengths = g.tendon_lengths(state) - (self.alpha if alpha is None else alpha)
         if self.use_contacts:
             return np.concatenate([g.contact_residual(state), lengths], axis=-1)
         return lengths
@@ -466,7 +471,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
     alpha = batch.alpha
     q = batch.guess.copy()
     state = g.state(q)
-    c, jac = replace(batch, alpha=alpha).constraints(state)
+    c, jac = batch.constraints(state, alpha)
     grad = batch.energy_gradient(state)
     gram = jac @ np.swapaxes(jac, -1, -2)
     try:  # least-squares multipliers, as the single solver starts
@@ -476,15 +481,14 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
     rho = np.ones(n_batch)
     z = np.zeros((n_batch, nv))  # limit multipliers
     for iteration in range(_FAST_ITERATIONS + 1):
-        problem = replace(batch, alpha=alpha)
         jac_t = np.swapaxes(jac, -1, -2)
         stat = np.max(np.abs(grad + (jac_t @ y[..., None])[..., 0] + z), axis=-1)
         violation = np.max(np.abs(c), axis=-1)
         converged = (stat <= s.stationarity_tol) & (violation <= s.constraint_tol)
-        lag = problem.lagrangian_hessian(state, y[:, :m_c], y[:, m_c:])
+        lag = batch.lagrangian_hessian(state, y[:, :m_c], y[:, m_c:])
         lag = 0.5 * (lag + np.swapaxes(lag, -1, -2))
         if converged.any():
-            energy = problem.energy(q, state)
+            energy = batch.energy(q, state)
             forces = [
                 np.asarray(c_.force_components(state, y[:, k : k + c_.rows]))
                 for c_, k in zip(g.contacts, _row_starts(g), strict=True)
@@ -565,7 +569,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         # ℓ1-merit line search from the longest step allowed, halving, as the single solver
         r = np.maximum(rho[going], 2.0 * np.max(np.abs(y_new), axis=-1))
         sum_c = np.sum(np.abs(cc), axis=-1)
-        phi0 = np.asarray(problem.energy(q, state))[going] + r * sum_c
+        phi0 = np.asarray(batch.energy(q, state))[going] + r * sum_c
         slope = np.sum(gr * d, axis=-1) - r * sum_c
         keep = np.flatnonzero(going)[ok]  # positions among the rows still on the fast path
         if keep.size == 0:
@@ -581,9 +585,8 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         while pending.size:
             q_try = g.integrate(q[keep[pending]], t[pending, None] * d[pending])
             trial = g.state(q_try)
-            p_try = replace(batch, alpha=alpha[keep[pending]])
-            c_try = p_try.constraint_residual(trial)
-            phi = np.asarray(p_try.energy(q_try, trial)) + r[pending] * np.sum(
+            c_try = batch.constraint_residual(trial, alpha[keep[pending]])
+            phi = np.asarray(batch.energy(q_try, trial)) + r[pending] * np.sum(
                 np.abs(c_try), axis=-1
             )
             noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
@@ -609,9 +612,8 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         y = np.where(tk < 1.0, y[keep[done]] + tk * (y_new[done] - y[keep[done]]), y_new[done])
         z = z_new[done]
         state = trial
-        problem = replace(batch, alpha=alpha)
-        c, jac = problem.constraints(state)
-        grad = problem.energy_gradient(state)
+        c, jac = batch.constraints(state, alpha)
+        grad = batch.energy_gradient(state)
     return out
 
 
