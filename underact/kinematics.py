@@ -119,7 +119,7 @@ def matvec(m: FloatArray, v: FloatArray) -> FloatArray:
 
 
 def _sym(t: FloatArray) -> FloatArray:
-    return 0.5 * (t + np.swapaxes(t, -1, -2))
+    return 0.5 * (t + t.swapaxes(-1, -2))
 
 
 class KinematicState:
@@ -203,7 +203,7 @@ class KinematicState:
                 jac[i, k] = pin.getFrameJacobian(model, data, f, _LWA)
                 if second:
                     raw = pin.getFrameKinematicHessian(model, data, f, _LWA)
-                    hess[i][k] = np.reshape(raw, (nvp, nvp, 6))[block[i]]
+                    hess[i][k] = raw.reshape(nvp, nvp, 6)[block[i]]
         jac_q = jac @ self.G
         for i, f in enumerate(frames):
             self._trans[f] = trans[i]
@@ -302,19 +302,19 @@ class KinematicState:
         flat = self._raw_hessian(frame_id)
         n = flat.shape[-2]
         lead = flat.shape[:-3]
-        m = np.reshape(np.reshape(flat, (*lead, n * n, 6)) @ weight[..., :, None], (*lead, n, n))
+        m = (flat.reshape(*lead, n * n, 6) @ weight[..., :, None]).reshape(*lead, n, n)
         g = self._g_support(frame_id)
-        return np.asarray(g.T @ np.swapaxes(m, -1, -2) @ g)
+        return np.asarray(g.T @ m.swapaxes(-1, -2) @ g)
 
     def weighted_second_derivative(
-        self, frame_id: int, terms: Sequence[tuple[FloatArray, FloatArray, bool]]
+        self, frame_id: int, terms: Sequence[tuple[FloatArray | None, FloatArray, bool]]
     ) -> FloatArray:
         r"""``Σ_terms Σ_k w_k ∂²x_k/∂q_a∂q_b`` for points or vectors fixed in one frame, shape
         ``(..., nv, nv)``, not symmetrised.
 
         Each term is ``(local, w, point)``: a point (``point``) or vector ``local`` of the
-        frame and a world weight ``w`` (..., 3). With ``r = R·local``, ``x = o + r`` (point)
-        or ``r`` (vector):
+        frame (``None`` for the frame origin) and a world weight ``w`` (..., 3). With
+        ``r = R·local``, ``x = o + r`` (point) or ``r`` (vector):
 
         .. math::  w·∂_b(J_v^a + ω_a × r) = w·∂_b J_v^a + (r × w)·∂_b ω_a
                    + ω_a·\big((ω_b × r) × w\big),
@@ -328,7 +328,7 @@ class KinematicState:
         w6 = np.zeros((*self.shape, 6))  # (linear; angular) weight on the frame's Hessian
         m = np.zeros((*self.shape, 3, 3))  # ω_a·((ω_b × r) × w) = ω_aᵀ [w]× [r]× ω_b
         for local, weight, point in terms:
-            if np.ndim(local) == 1 and not np.any(local):  # the frame origin: no rotation part
+            if local is None:  # the frame origin: no rotation part
                 w6[..., :3] += weight
                 continue
             rx = cross_matrix(matvec(rot, local))

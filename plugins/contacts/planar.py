@@ -34,6 +34,8 @@ from underact.plugins.contacts.base import (
 if TYPE_CHECKING:
     from underact.kinematics import KinematicState
 
+_EX = np.array([1.0, 0.0, 0.0])  # the object's x axis, whose angle is ψ
+
 
 class PlanarDiscContact(ContactModel):
     """Base of planar contacts between a pad and a disc-shaped object."""
@@ -158,9 +160,7 @@ class PlanarDiscContact(ContactModel):
         out = state.weighted_second_derivative(
             pad, [(curve.point(s), w_p, True), (curve.normal(s), w_n, False)]
         )
-        out += state.weighted_second_derivative(
-            obj, [(np.zeros(3), w, True), (np.array([1.0, 0.0, 0.0]), -k3 * v, False)]
-        )
+        out += state.weighted_second_derivative(obj, [(None, w, True), (_EX, -k3 * v, False)])
         if self._normal_leaves_plane:
             out += k3[..., None] * _angle_first_order(n, jn)
         if index is not None:
@@ -176,7 +176,7 @@ class PlanarDiscContact(ContactModel):
                 w_p * matvec(rot, curve.ddpoint(s)) + w_n * matvec(rot, curve.ddnormal(s)),
                 axis=-1,
             )
-        return 0.5 * (out + np.swapaxes(out, -1, -2))
+        return 0.5 * (out + out.swapaxes(-1, -2))
 
     def set_reference(self, state: KinematicState) -> None:
         s = float(self._s(state))
@@ -253,7 +253,7 @@ class PlanarDiscContact(ContactModel):
     @staticmethod
     def _contract(lam: FloatArray, hess: FloatArray) -> FloatArray:
         out = np.einsum("...k,...kab->...ab", lam, hess)
-        return 0.5 * (out + np.swapaxes(out, -1, -2))
+        return 0.5 * (out + out.swapaxes(-1, -2))
 
     def _rows(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
         """ω and Ω: the two position rows and the contact's third row (:meth:`_third_row`)."""
