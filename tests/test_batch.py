@@ -105,6 +105,10 @@ def test_weighted_second_derivatives_contract_the_full_ones(
         both = state.weighted_second_derivative(
             frame, [(local, w, True), (2 * local, w6[..., :3], False)]
         )
+        origin = state.weighted_second_derivative(frame, [(None, w, True)])
+        np.testing.assert_allclose(
+            origin, state.weighted_second_derivative(frame, [(np.zeros(3), w, True)]), atol=1e-14
+        )
         parts = state.weighted_second_derivative(frame, [(local, w, True)])
         parts = parts + state.weighted_second_derivative(frame, [(2 * local, w6[..., :3], False)])
         np.testing.assert_allclose(both, parts, atol=1e-12)
