@@ -532,9 +532,12 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         if nv > nj:  # shift W where its reduced Hessian is not positive definite (_convexify)
             basis = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0][:, :, nj:]
             reduced = np.swapaxes(basis, -1, -2) @ W @ basis
-            smallest = np.linalg.eigvalsh(reduced)[:, 0]
-            shift = np.where(smallest < s.curvature_floor, s.curvature_floor - smallest, 0.0)
-            if np.any(shift):
+            floor = s.curvature_floor * np.eye(nv - nj)
+            try:  # every reduced Hessian ≥ the floor (the usual case): no shift anywhere
+                np.linalg.cholesky(reduced - floor)
+            except np.linalg.LinAlgError:
+                smallest = np.linalg.eigvalsh(reduced)[:, 0]
+                shift = np.where(smallest < s.curvature_floor, s.curvature_floor - smallest, 0.0)
                 W = W + shift[:, None, None] * np.eye(nv)
         kkt = np.zeros((len(W), nv + nj, nv + nj))
         kkt[:, :nv, :nv] = W
