@@ -193,8 +193,12 @@ def cold_report(repeat: int) -> dict[str, Any]:
     }
 
 
-def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, Any]:
-    """The ihy-pinch map, 20 mm cylinder; SLSQP on its nodes from the same warm starts."""
+def full_map(step: float, rounds: int, baseline_nodes: int | None) -> dict[str, Any]:
+    """The ihy-pinch map, 20 mm cylinder; SLSQP on its nodes from the same warm starts.
+
+    ``rounds`` times: our map, then SLSQP on each node (interleaved, so that both see the
+    same state of the machine); ours is the best map, SLSQP the sum of each node's best.
+    """
     hand = underact.load_hand("ihy-pinch")
     grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
     root = initial_grasp(grasp).equilibrium
@@ -204,20 +208,33 @@ def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, 
         problems.clear()
         return map_manifold(grasp, root, step=step, observe=problems.extend)
 
-    seconds, m = best_of(run, repeat)
+    run()  # first use: the hand's collision geometry is loaded
+    seconds, m = np.inf, None
+    best: list[float] = []
+    solutions: list[tuple[np.ndarray, bool]] = []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        m = run()
+        seconds = min(seconds, time.perf_counter() - t)
+        # the baseline: node j + 1 of the map is problems[j], with the warm start the map used
+        n_base = len(problems) if baseline_nodes is None else min(len(problems), baseline_nodes)
+        for j in range(n_base):
+            t = time.perf_counter()
+            q, ok, _ = slsqp(problems[j], problems[j].guess)
+            t = time.perf_counter() - t
+            if len(best) <= j:
+                best.append(t)
+                solutions.append((q, ok))
+            else:
+                best[j] = min(best[j], t)
+    assert m is not None
     nodes, stable = int(m.grid.shape[0]), int(m.stable.sum())
-    # the baseline: node j + 1 of the map is problems[j], with the warm start the map used
-    picked = (
-        range(len(problems))
-        if baseline_nodes is None
-        else range(min(len(problems), baseline_nodes))
-    )
-    t_base, ok_base = 0.0, 0
+    picked = range(len(best))
+    t_base = float(sum(best))
+    ok_base = 0
     diff, diff_pose, kkt_base, kkt_ours = [], [], [], []
     for j in picked:
-        t = time.perf_counter()
-        q, ok, _ = slsqp(problems[j], problems[j].guess)
-        t_base += time.perf_counter() - t
+        q, ok = solutions[j]
         ok_base += ok
         if ok and m.reason[j + 1] != "not converged":
             diff.append(pose_difference(grasp, q, m.q[j + 1]))
@@ -246,6 +263,7 @@ def full_map(step: float, repeat: int, baseline_nodes: int | None) -> dict[str, 
         "violation_slsqp": max((k[1] for k in kkt_base), default=0.0),
         "violation_ours": max((k[1] for k in kkt_ours), default=0.0),
         "baseline_nodes": len(picked),
+        "rounds": rounds,
         "baseline_converged": ok_base,
         "compared_nodes": len(diff),
     }
@@ -371,7 +389,7 @@ def main() -> int:
         single("ihy-pinch", "cylinder:diameter=25mm", "rolling", repeat),
         single("ihy-tripod", "sphere:diameter=25mm", "point", repeat),
     ]
-    mapped = full_map(0.001 if quick else 0.00025, 2 if quick else 5, 60 if quick else None)
+    mapped = full_map(0.001 if quick else 0.00025, 2 if quick else 4, 60 if quick else None)
     cold = cold_report(repeat * 3)
     start = startup(3 if quick else 7)
     mem = memory(5_000 if quick else 100_000)
