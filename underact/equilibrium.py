@@ -20,13 +20,11 @@ convention ``H x + g + Aᵀy + z = 0``).
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from underact.errors import InvalidArgumentError, UnderactError
@@ -727,20 +725,33 @@ def _kkt(
     kkt[n + m + np.arange(k), fixed] = 1.0
     kkt[fixed, n + m + np.arange(k)] = 1.0
     rhs = np.concatenate([-g, rhs_c, values])
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # ill-conditioned: no
-        try:
-            sol = scipy.linalg.solve(kkt, rhs, assume_a="sym", check_finite=False)
-        except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
-            return None
-    if not np.all(np.isfinite(sol)) or np.max(np.abs(kkt @ sol - rhs)) > 1e-9 * (
-        1.0 + np.max(np.abs(rhs))
+    sol = _symmetric_solve(kkt, rhs)
+    if (
+        sol is None
+        or not np.all(np.isfinite(sol))
+        or np.max(np.abs(kkt @ sol - rhs)) > 1e-9 * (1.0 + np.max(np.abs(rhs)))
     ):
         return None
     d = sol[:n]
     z = np.zeros(n)
     z[fixed] = sol[n + m :]
     return d, sol[n : n + m], z
+
+
+def _symmetric_solve(A: FloatArray, b: FloatArray) -> FloatArray | None:
+    """``A⁻¹ b`` for a symmetric ``A`` (LAPACK's Bunch–Kaufman ``sytrf``/``sytrs``), ``None``
+    when ``A`` is singular or ill-conditioned (reciprocal condition estimate below machine
+    precision: SciPy's ``LinAlgWarning`` rule), at half the cost of ``scipy.linalg.solve``."""
+    from scipy.linalg import lapack
+
+    factor, pivots, info = lapack.dsytrf(A)
+    if info != 0:
+        return None
+    rcond, info = lapack.dsycon(factor, pivots, np.linalg.norm(A, 1))
+    if info != 0 or not rcond >= lapack.dlamch("E"):
+        return None
+    x, info = lapack.dsytrs(factor, pivots, b)
+    return np.asarray(x) if info == 0 else None
 
 
 def _solve_step(
