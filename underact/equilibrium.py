@@ -869,7 +869,13 @@ def _convexify(W: FloatArray, jac: FloatArray, floor: float) -> FloatArray:
     Z = _null_space(jac) if jac.shape[0] else np.eye(W.shape[0])
     if Z.shape[1] == 0:
         return W
-    smallest = float(np.linalg.eigvalsh(Z.T @ W @ Z)[0])
+    reduced = Z.T @ W @ Z
+    try:  # the usual case, every eigenvalue above the floor, settled by one Cholesky
+        np.linalg.cholesky(reduced - floor * np.eye(Z.shape[1]))
+        return W
+    except np.linalg.LinAlgError:
+        pass
+    smallest = float(np.linalg.eigvalsh(reduced)[0])
     if smallest >= floor:
         return W
     return W + (floor - smallest) * np.eye(W.shape[0])

@@ -156,7 +156,7 @@ def analyse_sensitivity(eq: Equilibrium, stability: Stability | None = None) -> 
     tendon_labels = tuple(t.label for t in g.tendons)
     tendon_units = tuple("m" if t.unit(g.hand) == "length" else "rad" for t in g.tendons)
     force_rows, force_units = _force_labels(eq)
-    dforce = _force_rates(eq, g.state(eq.q), dq, dy[:m_c])
+    dforce = _force_rates(eq, state, dq, dy[:m_c])
 
     def block(
         rows: tuple[str, ...],
