@@ -537,10 +537,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
                 smallest = np.linalg.eigvalsh(reduced)[:, 0]
                 shift = np.where(smallest < s.curvature_floor, s.curvature_floor - smallest, 0.0)
                 W = W + shift[:, None, None] * np.eye(nv)
-        kkt = np.zeros((len(W), nv + nj, nv + nj))
-        kkt[:, :nv, :nv] = W
-        kkt[:, :nv, nv:] = np.swapaxes(J, -1, -2)
-        kkt[:, nv:, :nv] = J
+        kkt = kkt_matrix(W, J)
         rhs = np.concatenate([-gr, -cc], axis=-1)
         try:
             sol: FloatArray = np.linalg.solve(kkt, rhs[..., None])[..., 0]
@@ -640,10 +637,7 @@ def _box_step(
     m = J.shape[1]
     tol = 1e-12
     at_lo, at_hi = d0 < lo - tol, d0 > hi + tol
-    kkt = np.zeros((n_batch, n + m, n + m))
-    kkt[:, :n, :n] = W
-    kkt[:, :n, n:] = np.swapaxes(J, -1, -2)
-    kkt[:, n:, :n] = J
+    kkt = kkt_matrix(W, J)
     base_rhs = np.concatenate([-g, -c], axis=-1)
     diagonal = np.arange(n)
     done = np.zeros(n_batch, dtype=bool)
@@ -658,7 +652,7 @@ def _box_step(
         reduced[:, diagonal, diagonal] += fixed
         rhs = np.where(held, np.concatenate([values, np.zeros((n_batch, m))], axis=-1), rhs)
         try:
-            sol: FloatArray = np.linalg.solve(reduced, rhs[..., None])[..., 0]
+            sol = np.asarray(np.linalg.solve(reduced, rhs[..., None])[..., 0], dtype=np.float64)
         except np.linalg.LinAlgError:
             return d, y, z, np.zeros(n_batch, dtype=bool)
         d, y = sol[:, :n], sol[:, n:]
@@ -736,6 +730,16 @@ def _kkt(
     z = np.zeros(n)
     z[fixed] = sol[n + m :]
     return d, sol[n : n + m], z
+
+
+def kkt_matrix(W: FloatArray, J: FloatArray) -> FloatArray:
+    """``[[W, Jᵀ], [J, 0]]``, over the last two axes (a batch of them too)."""
+    n, m = W.shape[-1], J.shape[-2]
+    kkt = np.zeros((*W.shape[:-2], n + m, n + m))
+    kkt[..., :n, :n] = W
+    kkt[..., :n, n:] = J.swapaxes(-1, -2)
+    kkt[..., n:, :n] = J
+    return kkt
 
 
 def _symmetric_solve(A: FloatArray, b: FloatArray) -> FloatArray | None:
@@ -939,6 +943,7 @@ __all__ = [
     "EquilibriumProblem",
     "SolverSettings",
     "build_equilibrium",
+    "kkt_matrix",
     "replace",
     "require_converged",
     "solve_batch",

@@ -34,6 +34,7 @@ from underact.equilibrium import (
     EquilibriumProblem,
     SolverSettings,
     build_equilibrium,
+    kkt_matrix,
     solve_batch,
     solve_equilibrium,
 )
@@ -352,11 +353,11 @@ def _tangent(st: Any, n_tendons: int, m_contact: int) -> FloatArray | None:
     """``∂q/∂α`` from the KKT system (10) at a judged node, for the next nodes' first guess."""
     S, J = st.pseudo_stiffness, st.active_jacobian
     nv, nj = S.shape[0], J.shape[0]
-    kkt = np.block([[S, J.T], [J, np.zeros((nj, nj))]])
+    kkt = kkt_matrix(S, J)
     rhs = np.zeros((nv + nj, n_tendons))
     rhs[nv + m_contact + np.arange(n_tendons), np.arange(n_tendons)] = 1.0
     try:
-        return np.linalg.solve(kkt, rhs)[:nv]
+        return np.asarray(np.linalg.solve(kkt, rhs)[:nv], dtype=np.float64)
     except np.linalg.LinAlgError:
         return None
 
@@ -466,10 +467,7 @@ def _judge_fast(
     stable = np.flatnonzero(reasons == "")
     tangents = np.full((len(batch), nv, n_t), np.nan)
     if stable.size:
-        kkt = np.zeros((stable.size, nv + m, nv + m))
-        kkt[:, :nv, :nv] = S[stable]
-        kkt[:, :nv, nv:] = np.swapaxes(J[stable], -1, -2)
-        kkt[:, nv:, :nv] = J[stable]
+        kkt = kkt_matrix(S[stable], J[stable])
         rhs = np.zeros((nv + m, n_t))
         rhs[nv + m_c + np.arange(n_t), np.arange(n_t)] = 1.0
         # (singular: no predictor for these nodes; their children start from the parent)

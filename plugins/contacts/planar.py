@@ -233,7 +233,7 @@ class PlanarDiscContact(ContactModel):
     ) -> tuple[FloatArray, FloatArray]:
         """Exact ``∂(N, S)/∂q`` and ``∂(N, S)/∂λ``: ``N = −λ_xy·n``, ``S = −λ_xy·t``."""
         s = self._s(state)
-        n, jn, _ = pad_normal_derivatives(state, self.pad_frame, self.curve, s, self._s_index())
+        _, (n, jn, _) = self._pad_geometry(state)  # first derivatives, shared with the rows
         t_local = self.curve.tangent(s)
         t = state.vector(self.pad_frame, t_local)
         jt = state.vector_jacobian(self.pad_frame, t_local)

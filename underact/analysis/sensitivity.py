@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from underact.analysis.stability import Stability, active_contacts, analyse_stability
-from underact.equilibrium import Equilibrium
+from underact.equilibrium import Equilibrium, kkt_matrix
 from underact.errors import UnderactError
 
 FloatArray = NDArray[np.float64]
@@ -133,7 +133,7 @@ def analyse_sensitivity(eq: Equilibrium, stability: Stability | None = None) -> 
     S = stability.pseudo_stiffness
     J = stability.active_jacobian
     nv, nj = g.nv, J.shape[0]
-    kkt = np.block([[S, J.T], [J, np.zeros((nj, nj))]])
+    kkt = kkt_matrix(S, J)
     wrench_labels, wrench_units = wrench_columns(eq)
     n_t = len(g.tendons)
     m_c = g.n_contact_rows
@@ -147,7 +147,7 @@ def analyse_sensitivity(eq: Equilibrium, stability: Stability | None = None) -> 
             rhs[:nv, k] = obj_jac[k]  # a force does work on v, a torque on ω
     for j in range(n_t):
         rhs[nv + m_c + j, len(wrench_labels) + j] = 1.0
-    sol = np.linalg.solve(kkt, rhs)
+    sol = np.asarray(np.linalg.solve(kkt, rhs), dtype=np.float64)
     dq, dy = sol[:nv], sol[nv:]
     n_w = len(wrench_labels)
 
