@@ -92,3 +92,31 @@ def test_map_does_not_depend_on_batching(mapped, monkeypatch) -> None:  # type: 
     np.testing.assert_array_equal(single.reason, m.reason)
     np.testing.assert_allclose(single.q, m.q, atol=1e-11)
     np.testing.assert_allclose(single.margin, m.margin, rtol=1e-7, atol=1e-10)
+
+
+def test_kept_solver_state_survives_other_evaluations(mapped) -> None:  # type: ignore[no-untyped-def]
+    """The state an equilibrium keeps gives the same stability and sensitivity as a fresh one,
+    after the shared Pinocchio data has been used for other configurations."""
+    from dataclasses import replace
+
+    from underact.analysis.sensitivity import analyse_sensitivity
+    from underact.analysis.stability import analyse_stability
+
+    grasp, _, m, problems = mapped
+    eq = solve_equilibrium(problems[3])
+    assert eq.converged and eq.state is not None and eq.kinematics() is eq.state
+    for q in m.q[1:6]:
+        grasp.state(q)  # overwrite the shared Pinocchio data
+    kept, fresh = eq, replace(eq, state=None)
+    a, b = analyse_stability(kept), analyse_stability(fresh)
+    np.testing.assert_allclose(a.pseudo_stiffness, b.pseudo_stiffness, atol=1e-13)
+    np.testing.assert_allclose(a.active_jacobian, b.active_jacobian, atol=1e-15)
+    ca = analyse_sensitivity(kept, a).compliance.matrix
+    np.testing.assert_allclose(ca, analyse_sensitivity(fresh, b).compliance.matrix, rtol=1e-10)
+    # a configuration changed by hand is not paired with the old kinematics
+    moved = replace(eq, q=m.q[5])
+    assert moved.kinematics() is not eq.state
+    with pytest.raises(KeyError, match="kept state"):
+        eq.state.jacobian(
+            next(f for f in range(grasp.hand.pin_model.nframes) if f not in grasp.frames)
+        )

@@ -192,6 +192,8 @@ class Equilibrium:
         constraint_violation: ``|[ω; a − α]|∞`` at ``q``.
         energy: ``V(q) − wᵀu`` [J].
         problem: The problem solved.
+        state: The kinematics at ``q``, kept (with what the solver computed there) for the
+            analyses that follow, when the solver left it; ``None`` otherwise.
     """
 
     q: FloatArray
@@ -207,11 +209,20 @@ class Equilibrium:
     constraint_violation: float
     energy: float
     problem: EquilibriumProblem
+    state: KinematicState | None = field(default=None, repr=False, compare=False)
 
     @property
     def settings(self) -> SolverSettings:
         """The settings it was solved with."""
         return self.problem.settings
+
+    def kinematics(self) -> KinematicState:
+        """The kinematics at ``q`` (second order): the solver's own where it kept them for this
+        ``q``, else evaluated anew."""
+        state = self.state
+        if state is not None and state.order >= 2 and np.array_equal(state.q, self.q):
+            return state
+        return self.problem.grasp.state(self.q)
 
 
 class EquilibriumNotFound(UnderactError):
@@ -926,6 +937,7 @@ def _result(
         constraint_violation=float(np.max(np.abs(c), initial=0.0)),
         energy=problem.energy(q, state),
         problem=problem,
+        state=state.materialise(g.frames),
     )
 
 

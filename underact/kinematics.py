@@ -166,6 +166,7 @@ class KinematicState:
         # Pinocchio's Hessian buffer on the frame's support, (..., s, s, 6), with G's rows there
         self._flat: dict[int, FloatArray] = {}
         self._supports = supports or {}
+        self._frozen = False  # materialised: Pinocchio's data may hold another configuration
         self._rot: dict[int, FloatArray] = {}
         self._trans: dict[int, FloatArray] = {}
         #: Per-state scratch space for plugins: results reused by residual, Jacobian and
@@ -212,9 +213,23 @@ class KinematicState:
             if second:
                 self._flat[f] = hess[i]
 
+    def materialise(self, frames: Sequence[int]) -> KinematicState:
+        """Copy what the frames need out of the shared Pinocchio data, so that the state stays
+        valid after the data is used for other configurations (any other frame then raises);
+        returns the state itself. A batch state is materialised already."""
+        if not self.shape:
+            for f in frames:
+                self.position(f)
+                self.rotation(f)
+                self.jacobian(f)
+                if self.order >= 2:
+                    self._raw_hessian(f)
+            self._frozen = True
+        return self
+
     def _missing(self, frame_id: int) -> KeyError:
         return KeyError(
-            f"frame {frame_id} was not evaluated in this batch (evaluated: "
+            f"frame {frame_id} was not evaluated in this batch or kept state (evaluated: "
             f"{sorted(self._jac)}); declare it in the plugin's frames()"
         )
 
@@ -223,7 +238,7 @@ class KinematicState:
         """World position of the frame origin [m], ``(..., 3)``."""
         trans = self._trans.get(frame_id)
         if trans is None:
-            if self.shape:
+            if self.shape or self._frozen:
                 raise self._missing(frame_id)
             trans = np.array(self.data.oMf[frame_id].translation)
             self._trans[frame_id] = trans
@@ -233,7 +248,7 @@ class KinematicState:
         """World rotation of the frame, ``(..., 3, 3)``."""
         rot = self._rot.get(frame_id)
         if rot is None:
-            if self.shape:
+            if self.shape or self._frozen:
                 raise self._missing(frame_id)
             rot = np.array(self.data.oMf[frame_id].rotation)
             self._rot[frame_id] = rot
@@ -243,7 +258,7 @@ class KinematicState:
         """``(v; ω)`` Jacobian of the frame in world axes, shape ``(..., 6, nv)``."""
         jac = self._jac.get(frame_id)
         if jac is None:
-            if self.shape:
+            if self.shape or self._frozen:
                 raise self._missing(frame_id)
             raw = pin.getFrameJacobian(self.model, self.data, frame_id, _LWA)
             jac = raw @ self.G
@@ -284,7 +299,7 @@ class KinematicState:
             )
         flat = self._flat.get(frame_id)
         if flat is None:
-            if self.shape:
+            if self.shape or self._frozen:
                 raise self._missing(frame_id)
             raw = np.asarray(pin.getFrameKinematicHessian(self.model, self.data, frame_id, _LWA))
             n = raw.shape[-1]

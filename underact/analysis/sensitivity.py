@@ -129,7 +129,7 @@ def analyse_sensitivity(eq: Equilibrium, stability: Stability | None = None) -> 
                 f"{text}: the limit holds with no reaction ({z[i]:.2g}), so the derivative is "
                 "one-sided there",
             )
-    state = g.state(eq.q)
+    state = eq.kinematics()
     S = stability.pseudo_stiffness
     J = stability.active_jacobian
     nv, nj = g.nv, J.shape[0]

@@ -157,7 +157,7 @@ def analyse_stability(
     """
     g = eq.problem.grasp
     s = eq.settings
-    state = g.state(eq.q)
+    state = eq.kinematics()
     S = eq.problem.lagrangian_hessian(state, eq.lam, eq.mu)
     S = 0.5 * (S + S.T)
     J, labels = active_constraints(eq, state)
