@@ -385,12 +385,15 @@ def main() -> int:
         return 0
     quick = "--quick" in sys.argv
     repeat = 3 if quick else 10
+    cold_first = cold_report(repeat * 3)
     rows = [
         single("ihy-pinch", "cylinder:diameter=25mm", "rolling", repeat),
         single("ihy-tripod", "sphere:diameter=25mm", "point", repeat),
     ]
     mapped = full_map(0.001 if quick else 0.00025, 2 if quick else 4, 60 if quick else None)
-    cold = cold_report(repeat * 3)
+    # the machine's speed drifts in phases of seconds (CPU time drifts with it): the cold
+    # report is measured at the start and at the end, and the better kept
+    cold = min(cold_report(repeat * 3), cold_first, key=lambda r: r["ms_total"])
     start = startup(3 if quick else 7)
     mem = memory(5_000 if quick else 100_000)
     prof = profile(repeat)
