@@ -20,6 +20,7 @@ convention ``H x + g + Aᵀy + z = 0``).
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -550,10 +551,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
                 W = W + shift[:, None, None] * np.eye(nv)
         kkt = kkt_matrix(W, J)
         rhs = np.concatenate([-gr, -cc], axis=-1)
-        try:
-            sol: FloatArray = np.linalg.solve(kkt, rhs[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            break  # a singular KKT matrix in the batch: the single solver takes them all
+        sol = _solve_rows(kkt, rhs)  # a singular row is NaN: that problem leaves the path
         residual = np.max(np.abs((kkt @ sol[..., None])[..., 0] - rhs), axis=-1)
         ok &= np.all(np.isfinite(sol), axis=-1)
         ok &= residual <= 1e-9 * (1.0 + np.max(np.abs(rhs), axis=-1))
@@ -662,10 +660,8 @@ def _box_step(
         reduced = np.where(held[:, :, None] | held[:, None, :], 0.0, kkt)
         reduced[:, diagonal, diagonal] += fixed
         rhs = np.where(held, np.concatenate([values, np.zeros((n_batch, m))], axis=-1), rhs)
-        try:
-            sol = np.asarray(np.linalg.solve(reduced, rhs[..., None])[..., 0], dtype=np.float64)
-        except np.linalg.LinAlgError:
-            return d, y, z, np.zeros(n_batch, dtype=bool)
+        # NaN where the held limits make the constraints dependent: that problem is not solved
+        sol = _solve_rows(reduced, rhs)
         d, y = sol[:, :n], sol[:, n:]
         stationarity = (
             (W @ d[..., None])[..., 0] + g + (np.swapaxes(J, -1, -2) @ y[..., None])[..., 0]
@@ -689,6 +685,19 @@ def _box_step(
     solved = done & np.all(np.isfinite(sol), axis=-1)
     solved &= residual <= 1e-9 * (1.0 + np.max(np.abs(base_rhs), axis=-1))
     return d, y, z, solved
+
+
+def _solve_rows(A: FloatArray, b: FloatArray) -> FloatArray:
+    """``A⁻¹ b`` for a batch of systems (``(B, n, n)``, ``(B, n)``); rows whose matrix is
+    singular come back NaN instead of failing the batch."""
+    try:
+        return np.asarray(np.linalg.solve(A, b[..., None])[..., 0], dtype=np.float64)
+    except np.linalg.LinAlgError:
+        out = np.full(b.shape, np.nan)
+        for i in range(len(A)):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[i] = np.linalg.solve(A[i], b[i])
+        return out
 
 
 def _row_starts(g: Grasp) -> list[int]:
