@@ -185,8 +185,7 @@ class KinematicState:
     def _evaluate_batch(self, frames: list[int]) -> None:
         model, data, q_pin = self.model, self.data, np.asarray(self.q_pin)
         n_batch, nvp = q_pin.shape[0], model.nv
-        trans = np.empty((len(frames), n_batch, 3))
-        rot = np.empty((len(frames), n_batch, 3, 3))
+        placement = np.empty((len(frames), n_batch, 4, 4))
         jac = np.empty((len(frames), n_batch, 6, nvp))
         second = self.order >= 2
         sup = [self._support(f) for f in frames]
@@ -198,14 +197,13 @@ class KinematicState:
             if second:
                 pin.computeJointKinematicHessians(model, data)
             for i, f in enumerate(frames):
-                oMf = data.oMf[f]
-                trans[i, k] = oMf.translation
-                rot[i, k] = oMf.rotation
+                placement[i, k] = data.oMf[f].homogeneous
                 jac[i, k] = pin.getFrameJacobian(model, data, f, _LWA)
                 if second:
                     raw = pin.getFrameKinematicHessian(model, data, f, _LWA)
                     hess[i][k] = raw.reshape(nvp, nvp, 6)[block[i]]
         jac_q = jac @ self.G
+        trans, rot = placement[..., :3, 3], placement[..., :3, :3]
         for i, f in enumerate(frames):
             self._trans[f] = trans[i]
             self._rot[f] = rot[i]
