@@ -379,24 +379,46 @@ def profile(repeat: int) -> dict[str, Any]:
     return {"single": one, "batch_per_node": batch}
 
 
+def _best_single(samples: list[dict[str, Any]]) -> dict[str, Any]:
+    """One problem measured several times: the best of each side, and their ratio."""
+    out = dict(samples[0])
+    out["ms_ours"] = min(r["ms_ours"] for r in samples)
+    out["ms_slsqp"] = min(r["ms_slsqp"] for r in samples)
+    out["ratio_vs_slsqp"] = out["ms_slsqp"] / out["ms_ours"]
+    out["samples"] = len(samples)
+    return out
+
+
 def main() -> int:
     if "--memory-child" in sys.argv:
         _memory_child(int(sys.argv[sys.argv.index("--memory-child") + 1]))
         return 0
     quick = "--quick" in sys.argv
     repeat = 3 if quick else 10
-    cold_first = cold_report(repeat * 3)
-    rows = [
-        single("ihy-pinch", "cylinder:diameter=25mm", "rolling", repeat),
-        single("ihy-tripod", "sphere:diameter=25mm", "point", repeat),
-    ]
+    # This machine's speed drifts in phases of seconds (CPU time drifts with it, so it is not
+    # time stolen by other guests): the short measurements are taken at several points of the
+    # run, each the best of its repeats, and the best of those kept.
+    colds, singles = [], []
+
+    def sample() -> None:
+        colds.append(cold_report(repeat * 3))
+        singles.append(
+            [
+                single("ihy-pinch", "cylinder:diameter=25mm", "rolling", repeat),
+                single("ihy-tripod", "sphere:diameter=25mm", "point", repeat),
+            ]
+        )
+
+    sample()
     mapped = full_map(0.001 if quick else 0.00025, 2 if quick else 4, 60 if quick else None)
-    # the machine's speed drifts in phases of seconds (CPU time drifts with it): the cold
-    # report is measured at the start and at the end, and the better kept
-    cold = min(cold_report(repeat * 3), cold_first, key=lambda r: r["ms_total"])
+    sample()
     start = startup(3 if quick else 7)
     mem = memory(5_000 if quick else 100_000)
+    sample()
     prof = profile(repeat)
+    sample()
+    cold = min(colds, key=lambda r: r["ms_total"])
+    rows = [_best_single([s[k] for s in singles]) for k in range(2)]
 
     print(f"{'problem':72s} {'ours':>9s} {'SLSQP':>9s} {'ratio':>7s} {'max diff':>9s}")
     for r in rows:
