@@ -573,7 +573,7 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
             )
             d[outside], y_new[outside], z_new[outside] = d_box, y_box, z_box
             ok[outside] = solved
-        # ℓ1-merit line search from the longest step allowed, halving, as the single solver
+        # the ℓ1 merit and its slope along the step, as the single solver
         r = np.maximum(rho[going], 2.0 * np.max(np.abs(y_new), axis=-1))
         sum_c = np.sum(np.abs(cc), axis=-1)
         phi0 = np.asarray(batch.energy(q, state))[going] + r * sum_c
@@ -582,37 +582,11 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         if keep.size == 0:
             break
         d, y_new, z_new, r = d[ok], y_new[ok], z_new[ok], r[ok]
-        phi0, slope = phi0[ok], slope[ok]
-        longest = np.max(np.abs(d), axis=-1)
-        t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
-        done = np.zeros(keep.size, dtype=bool)
-        q_new = np.empty((keep.size, q.shape[1]))
-        trial, first_round = None, True
-        pending = np.arange(keep.size)
-        while pending.size:
-            q_try = g.integrate(q[keep[pending]], t[pending, None] * d[pending])
-            trial = g.state(q_try)
-            c_try = batch.constraint_residual(trial, alpha[keep[pending]])
-            phi = np.asarray(batch.energy(q_try, trial)) + r[pending] * np.sum(
-                np.abs(c_try), axis=-1
-            )
-            noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
-            accepted = (
-                phi
-                <= phi0[pending] + s.armijo * t[pending] * np.minimum(slope[pending], 0.0) + noise
-            ) | (longest[pending] * t[pending] < 1e-14)
-            q_new[pending[accepted]] = q_try[accepted]
-            done[pending[accepted]] = True
-            if not accepted.all():
-                first_round = False
-            pending = pending[~accepted]
-            t[pending] *= 0.5
-            pending = pending[t[pending] >= s.min_step_fraction]  # the rest leave the path
+        done, q_new, t, trial = _line_search_batch(
+            batch, q[keep], alpha[keep], d, r, phi0[ok], slope[ok]
+        )
         if not done.any():
             break
-        if not (first_round and done.all()):  # accepted in different rounds: evaluate again
-            trial = g.state(q_new[done])
-        assert trial is not None
         tk = t[done, None]
         rows = rows[keep[done]]
         q, alpha, rho = q_new[done], alpha[keep[done]], r[done]
@@ -622,6 +596,52 @@ def _newton_batch(problems: Sequence[EquilibriumProblem]) -> list[BatchSolution 
         c, jac = batch.constraints(state, alpha)
         grad = batch.energy_gradient(state)
     return out
+
+
+def _line_search_batch(
+    batch: EquilibriumProblem,
+    q: FloatArray,
+    alpha: FloatArray,
+    d: FloatArray,
+    rho: FloatArray,
+    phi0: FloatArray,
+    slope: FloatArray,
+) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, KinematicState]:
+    """The single solver's ℓ1-merit line search, for each row of a batch.
+
+    From the longest step allowed (``max_step``), halving until ``V − wᵀu + ρ|c|₁`` decreases
+    enough; the rows that do not by ``min_step_fraction`` leave the fast path. Returns which
+    rows were accepted, their new configurations, step fractions, and the kinematics at the
+    accepted configurations (order 2: the next iterate's state).
+    """
+    g, s = batch.grasp, batch.settings
+    n = len(q)
+    longest = np.max(np.abs(d), axis=-1)
+    t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
+    done = np.zeros(n, dtype=bool)
+    q_new = np.empty_like(q)
+    trial, first_round = None, True
+    pending = np.arange(n)
+    while pending.size:
+        q_try = g.integrate(q[pending], t[pending, None] * d[pending])
+        trial = g.state(q_try)
+        c_try = batch.constraint_residual(trial, alpha[pending])
+        phi = np.asarray(batch.energy(q_try, trial)) + rho[pending] * np.sum(np.abs(c_try), axis=-1)
+        # near the solution the merit changes by less than its rounding error: allow it
+        noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
+        accepted = (
+            phi <= phi0[pending] + s.armijo * t[pending] * np.minimum(slope[pending], 0.0) + noise
+        ) | (longest[pending] * t[pending] < 1e-14)
+        q_new[pending[accepted]] = q_try[accepted]
+        done[pending[accepted]] = True
+        first_round = first_round and bool(accepted.all())
+        pending = pending[~accepted]
+        t[pending] *= 0.5
+        pending = pending[t[pending] >= s.min_step_fraction]
+    if done.any() and not (first_round and done.all()):  # accepted in different rounds
+        trial = g.state(q_new[done])
+    assert trial is not None  # (n > 0: the loop ran)
+    return done, q_new, t, trial
 
 
 def _box_step(
