@@ -13,7 +13,6 @@ A :class:`ReachableMap` saves to a versioned, self-describing ``.npz`` file, wri
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import json
 import os
@@ -349,15 +348,15 @@ class NodeResult:
     clearance: float = float("nan")
 
 
-def _tangent(st: Any, n_tendons: int, m_contact: int) -> FloatArray | None:
-    """``∂q/∂α`` from the KKT system (10) at a judged node, for the next nodes' first guess."""
-    S, J = st.pseudo_stiffness, st.active_jacobian
-    nv, nj = S.shape[0], J.shape[0]
-    kkt = kkt_matrix(S, J)
+def _tangent(S: FloatArray, J: FloatArray, n_tendons: int, m_contact: int) -> FloatArray | None:
+    """``∂q/∂α`` from the KKT system (10) at judged nodes, for the next nodes' first guess:
+    ``S`` (..., nv, nv), ``J`` (..., m, nv) → (..., nv, n_tendons); ``None`` where singular
+    (for a batch: if any node's system is; those nodes' children start from the parent)."""
+    nv, nj = S.shape[-1], J.shape[-2]
     rhs = np.zeros((nv + nj, n_tendons))
     rhs[nv + m_contact + np.arange(n_tendons), np.arange(n_tendons)] = 1.0
     try:
-        return np.asarray(np.linalg.solve(kkt, rhs)[:nv], dtype=np.float64)
+        return np.asarray(np.linalg.solve(kkt_matrix(S, J), rhs)[..., :nv, :], dtype=np.float64)
     except np.linalg.LinAlgError:
         return None
 
@@ -393,7 +392,9 @@ def judge(eq: Equilibrium, *, max_friction: float | None = None) -> NodeResult:
     tangent = None
     if reason == "":
         g = eq.problem.grasp
-        tangent = _tangent(st, len(g.tendons), g.n_contact_rows)
+        tangent = _tangent(
+            st.pseudo_stiffness, st.active_jacobian, len(g.tendons), g.n_contact_rows
+        )
     gap = st.finger_clearance[0] if st.finger_clearance is not None else float("nan")
     return NodeResult(eq, reason, st.friction_cost, margin, weakest, tangent, gap)
 
@@ -431,7 +432,6 @@ def _judge_fast(
     S = np.array([b.pseudo_stiffness for b in batch])
     J = np.array([b.jacobian for b in batch])
     q = np.array([b.equilibrium.q for b in batch])
-    m = J.shape[1]
     # the active constraints [Ω; A; E] (E: rows of the active limits), grouped by their number
     index = {label: i for i, label in enumerate(g.labels)}
     held = [[index[t.rpartition(" ")[0]] for t in b.equilibrium.active_limits] for b in batch]
@@ -467,12 +467,9 @@ def _judge_fast(
     stable = np.flatnonzero(reasons == "")
     tangents = np.full((len(batch), nv, n_t), np.nan)
     if stable.size:
-        kkt = kkt_matrix(S[stable], J[stable])
-        rhs = np.zeros((nv + m, n_t))
-        rhs[nv + m_c + np.arange(n_t), np.arange(n_t)] = 1.0
-        # (singular: no predictor for these nodes; their children start from the parent)
-        with contextlib.suppress(np.linalg.LinAlgError):
-            tangents[stable] = np.linalg.solve(kkt, rhs)[:, :nv]
+        solved = _tangent(S[stable], J[stable], n_t, m_c)
+        if solved is not None:
+            tangents[stable] = solved
     out: list[NodeResult | None] = []
     q_pin = g.to_pinocchio(q)
     predicts = ((reasons == "") & np.all(np.isfinite(tangents), axis=(1, 2))).tolist()
