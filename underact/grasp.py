@@ -147,7 +147,12 @@ class Grasp:
         self.n_contact_rows = sum(c.rows for c in self.contacts)
         self._limits: tuple[FloatArray, FloatArray] | None = None
         self._pin_data = hand.pin_model.createData()
-        self._supports = {f: frame_support(hand.pin_model, f, self.G) for f in self.frames}
+        # the frames the contacts and tendons read (fixed once they are bound), with supports
+        frames = [f for c in self.contacts for f in c.frames()]
+        frames += [f for t in self.tendons for f in t.frames()]
+        self._supports = {
+            f: frame_support(hand.pin_model, f, self.G) for f in dict.fromkeys(frames)
+        }
         if hand.motion == "spatial":
             self._lie = pin.Model()
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
@@ -260,9 +265,7 @@ class Grasp:
     @property
     def frames(self) -> list[int]:
         """Pinocchio frames the contacts and tendons read."""
-        out = [f for c in self.contacts for f in c.frames()]
-        out += [f for t in self.tendons for f in t.frames()]
-        return list(dict.fromkeys(out))
+        return list(self._supports)
 
     # Every assembly below broadcasts over a batch state's leading axis.
     def contact_residual(self, state: KinematicState) -> FloatArray:
