@@ -62,9 +62,12 @@ def _hessian_layout(raw: FloatArray) -> FloatArray:
     """Reorder raw ``(..., 6, n, n)`` kinematic Hessians: Pinocchio 4.1 fills the buffer
     column-major, so ``H[i, a, b] = flat[i + 6 a + 6 n b]`` of the C-order flattening."""
     n = raw.shape[-1]
-    lead = raw.shape[:-3]
-    flat = np.reshape(raw, (*lead, n, n, 6))
-    return np.ascontiguousarray(np.moveaxis(flat, (-3, -2, -1), (-1, -2, -3)))
+    return np.ascontiguousarray(_from_buffer(raw.reshape(*raw.shape[:-3], n, n, 6)))
+
+
+def _from_buffer(flat: FloatArray) -> FloatArray:
+    """``H[..., i, a, b]`` from Pinocchio's Hessian buffer read as ``flat[..., b, a, i]``."""
+    return np.moveaxis(flat, (-3, -2, -1), (-1, -2, -3))
 
 
 @dataclass(frozen=True)
@@ -271,7 +274,7 @@ class KinematicState:
             )
         hess = self._hess.get(frame_id)
         if hess is None:
-            raw = np.moveaxis(self._raw_hessian(frame_id), (-3, -2, -1), (-1, -2, -3))
+            raw = _from_buffer(self._raw_hessian(frame_id))
             g = self._g_support(frame_id)
             hess = g.T @ raw @ g  # (..., 6, nv, nv): Gᵀ H_k G for each row k
             self._hess[frame_id] = hess
