@@ -23,6 +23,11 @@ def test_every_package_is_listed() -> None:
         for init in (ROOT / top).rglob("__init__.py"):
             rel = init.parent.relative_to(ROOT / top).parts
             found.add(".".join((dotted, *rel)))
+    # The folders of hand files are data packages: listed so that setuptools installs them
+    # without warning that an importable (namespace) package is left out.
+    for folder in (ROOT / "hands").iterdir():
+        if folder.is_dir() and not folder.name.startswith((".", "_")):
+            found.add(f"underact.hands.{folder.name}")
     assert found == listed, (
         f"missing from pyproject: {sorted(found - listed)}; stale: {sorted(listed - found)}"
     )
