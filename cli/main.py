@@ -1,18 +1,21 @@
 """``underact`` command line: a thin layer over the public API.
 
 Heavy modules (Pinocchio, rich) are imported inside the subcommands, so ``underact --help``
-starts fast. Every error underact raises on purpose is printed as one line per problem on
-stderr, with exit status 2; nothing is written to stdout then.
+starts fast. Every failure is one line on stderr (one per problem for a hand file), never a
+traceback: exit status 2 for bad input and failures underact explains, 3 for an internal
+error, 130 for Ctrl-C; nothing is written to stdout then.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
 from collections.abc import Sequence
 
 from underact import __version__
-from underact.errors import HandDescriptionError, UnderactError
+from underact.errors import HandDescriptionError, InvalidArgumentError, UnderactError
 
 EPILOG = """\
 HAND is a bundled hand (see `underact hands`), a path to a .urdf or .xacro file, or the name of
@@ -191,19 +194,94 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The flag of each library parameter, so that an error raised in the library names what the
+#: user typed.
+FLAG_OF_PARAMETER = {
+    "squeeze": "--squeeze",
+    "delta_alpha": "--delta-alpha",
+    "wrench": "--wrench",
+    "contacts": "--contact",
+    "pads": "--pads",
+    "object": "--object",
+    "step": "--step",
+    "alpha_range": "--alpha-range",
+    "max_nodes": "--max-nodes",
+    "max_friction": "--max-friction",
+    "waypoints": "--path",
+    "units": "--units",
+}
+
+#: Flags whose value may start with ``-`` (a negative length): ``--delta-alpha -0.5mm,0.5mm``
+#: is read as ``--delta-alpha=-0.5mm,0.5mm``, not as an unknown option.
+SIGNED_FLAGS = ("--delta-alpha", "--wrench", "--alpha-range", "--path")
+
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 bad input or failure)."""
+    """Run the command line; returns the exit status.
+
+    0: done. 2: bad input or a failure underact explains (one line per problem on stderr,
+    nothing on stdout). 3: an internal error (one line; ``UNDERACT_DEBUG=1`` shows the
+    traceback). 130: interrupted (Ctrl-C); every output is written atomically, so nothing
+    half-written is left.
+    """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_signed_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return int(args.run(args))
+    except KeyboardInterrupt:
+        _error("interrupted; nothing written", prefix="underact: ")
+        return 130
     except HandDescriptionError as exc:
         for problem in exc.problems:
-            print(f"underact: error: {problem}", file=sys.stderr)
+            _error(str(problem))
+        return 2
+    except InvalidArgumentError as exc:
+        flag = FLAG_OF_PARAMETER.get(exc.parameter or "")
+        _error(exc.for_flag(flag) if flag else str(exc))
         return 2
     except UnderactError as exc:
-        print(f"underact: error: {exc}", file=sys.stderr)
+        _error(str(exc))
         return 2
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        _error(f"{where}{exc.strerror or exc}")
+        return 2
+    except MemoryError:
+        _error("out of memory; try a smaller --max-nodes or a coarser --step")
+        return 2
+    except Exception as exc:
+        if os.environ.get("UNDERACT_DEBUG"):
+            raise
+        _error(
+            f"internal error ({type(exc).__name__}: {exc}); this is a bug in underact, please "
+            "report it with the command you ran (UNDERACT_DEBUG=1 shows the traceback)",
+            prefix="underact: ",
+        )
+        return 3
+
+
+def _error(message: str, *, prefix: str = "underact: error: ") -> None:
+    """One line on stderr: newlines folded, control characters shown as escapes."""
+    from underact.cli._common import printable
+
+    line = " ".join(part.strip() for part in message.splitlines() if part.strip())
+    print(prefix + printable(line), file=sys.stderr)
+
+
+def _join_signed_values(argv: list[str]) -> list[str]:
+    """``--delta-alpha -0.5mm,0.5mm`` → ``--delta-alpha=-0.5mm,0.5mm`` (see SIGNED_FLAGS)."""
+    out: list[str] = []
+    k = 0
+    while k < len(argv):
+        if argv[k] in SIGNED_FLAGS and k + 1 < len(argv) and _NEGATIVE_VALUE.match(argv[k + 1]):
+            out.append(f"{argv[k]}={argv[k + 1]}")
+            k += 2
+        else:
+            out.append(argv[k])
+            k += 1
+    return out
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -7,43 +7,54 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from underact.cli.commands import _console, _load, _print_json, _split
+import numpy as np
+
+from underact.cli._common import (
+    check_output,
+    console,
+    length,
+    literal,
+    print_json,
+    printable,
+    split,
+)
+from underact.cli.commands import grasp_from_args
 from underact.errors import InvalidArgumentError
+from underact.manifold import MAX_FOLLOW_STEPS
+
+#: Figure files the commands write.
+FIGURES = (".png", ".svg")
+
+
+#: Largest magnitude [m] of a tendon change from the initial grasp (a hand's travel is far less).
+MAX_TRAVEL = 0.5
 
 
 def _initial(args: argparse.Namespace) -> tuple[Any, Any]:
     """The grasp and its initial equilibrium (raises if the initial grasp is not found)."""
-    from underact.grasp import Grasp
-    from underact.grasping import initial_grasp
-    from underact.objects import parse_object
-    from underact.units import parse_quantity
+    from underact.grasping import MAX_SQUEEZE, initial_grasp
 
-    obj = parse_object(args.object)
-    squeeze = parse_quantity(args.squeeze, "length", what="--squeeze")
-    if not squeeze > 0:
-        raise InvalidArgumentError(f"--squeeze {args.squeeze!r}: must be > 0")
-    hand = _load(args)
-    contacts = _split(args.contact, "--contact") or [
-        "rolling" if hand.motion == "planar" else "point"
-    ]
-    grasp = Grasp(hand, obj, contacts, pads=_split(args.pads, "--pads"))
+    squeeze = length(args.squeeze, "--squeeze", largest=MAX_SQUEEZE)
+    grasp = grasp_from_args(args)
     return grasp, initial_grasp(grasp, squeeze=squeeze).equilibrium
 
 
-def _progress() -> tuple[Any, Any]:
-    """A rich progress bar on a terminal (``None`` otherwise) and its closer."""
+def _progress(what: str) -> tuple[Any, Any]:
+    """A rich progress bar on a terminal (``None`` otherwise) and its closer.
+
+    The callback takes ``(done, pending)``: nodes visited and queued for a map, steps taken
+    and the path's total for a path.
+    """
     if not sys.stderr.isatty():
         return None, lambda: None
     from rich.progress import Progress
 
     bar = Progress(transient=True)
-    task = bar.add_task("mapping", total=None)
+    task = bar.add_task(what, total=None)
     bar.start()
 
-    def update(visited: int, queued: int) -> None:
-        bar.update(
-            task, completed=visited, description=f"mapping: {visited} nodes, {queued} queued"
-        )
+    def update(done: int, pending: int) -> None:
+        bar.update(task, completed=done, description=f"{what}: {done} done, {pending} queued")
 
     return update, bar.stop
 
@@ -51,26 +62,25 @@ def _progress() -> tuple[Any, Any]:
 def map(args: argparse.Namespace) -> int:
     """``underact map``."""
     from underact.manifold import map_manifold
-    from underact.units import parse_quantity
 
-    step = parse_quantity(args.step, "length", what="--step")
-    parts = _split(args.alpha_range, "--alpha-range") or []
+    parts = split(args.alpha_range, "--alpha-range") or []
     if len(parts) != 2:
         raise InvalidArgumentError(
             f"--alpha-range {args.alpha_range!r}: give LO,HI (e.g. -20mm,20mm)"
         )
-    lo, hi = (parse_quantity(v, "length", what="--alpha-range") for v in parts)
+    lo, hi = (length(v, "--alpha-range", largest=MAX_TRAVEL, signed=True) for v in parts)
+    if not lo <= 0.0 <= hi or lo == hi:
+        raise InvalidArgumentError(
+            f"--alpha-range {args.alpha_range!r}: LO ≤ 0 ≤ HI and LO < HI (e.g. -20mm,20mm)"
+        )
+    step = length(args.step, "--step", largest=hi - lo)
     if args.max_nodes < 1:
         raise InvalidArgumentError(f"--max-nodes {args.max_nodes}: must be ≥ 1")
-    for flag, value, suffixes in (
-        ("--out", args.out, (".npz",)),
-        ("--csv", args.csv, (".csv",)),
-        ("--plot", args.plot, (".png", ".svg")),
-    ):
-        if value is not None and Path(value).suffix.lower() not in suffixes:
-            raise InvalidArgumentError(f"{flag} {value!r}: use a {' or '.join(suffixes)} file")
+    check_output(args.out, "--out", (".npz",))
+    check_output(args.csv, "--csv", (".csv",))
+    check_output(args.plot, "--plot", FIGURES)
     grasp, root = _initial(args)
-    update, close = _progress()
+    update, close = _progress("mapping")
     try:
         reachable = map_manifold(
             grasp,
@@ -94,56 +104,70 @@ def map(args: argparse.Namespace) -> int:
     summary = reachable.summary()
     if args.json:
         summary.update({"hand": grasp.hand.description.name, "out": args.out, "plot": args.plot})
-        _print_json(summary)
+        print_json(summary)
         return 0
-    console = _console()
+    out = console()
     n = summary["nodes"]
-    console.print(
-        f"[bold]{grasp.hand.description.name}[/bold] with a {grasp.obj.kind} of diameter "
+    out.print(
+        f"[bold]{literal(grasp.hand.description.name)}[/bold] with a {grasp.obj.kind} of diameter "
         f"{grasp.obj.diameter * 1e3:.4g} mm: {n['stable']} stable grasps of {n['visited']} grid "
         f"nodes (step {step * 1e3:.4g} mm) in {summary['seconds']:.3g} s "
         f"({summary['nodes_per_second'] or 0:.4g} nodes/s)"
     )
     if n["rejected"]:
-        console.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
+        out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
     for name, ext in summary["extents"].items():
         unit, scale = ("rad", 1.0) if name in ("psi", "rotation") else ("mm", 1e3)
-        console.print(
+        out.print(
             f"  {name}: {ext['min'] * scale:.4g} … {ext['max'] * scale:.4g} {unit} "
             f"(range {(ext['max'] - ext['min']) * scale:.4g} {unit})"
         )
     if summary["area"]:
-        console.print(f"  area of the x–y projection: {summary['area'] * 1e6:.4g} mm²")
+        out.print(f"  area of the x–y projection: {summary['area'] * 1e6:.4g} mm²")
     fc = summary["friction_cost"]
     if fc["min"] is not None:
-        console.print(f"  friction coefficient needed: {fc['min']:.3g} … {fc['max']:.3g}")
+        out.print(f"  friction coefficient needed: {fc['min']:.3g} … {fc['max']:.3g}")
     for label, value in (("map", args.out), ("CSV", args.csv), ("figure", args.plot)):
         if value:
-            console.print(f"wrote {label} {value}")
+            out.print(f"wrote {label} {literal(value)}")
     return 0
 
 
 def follow(args: argparse.Namespace) -> int:
     """``underact follow``."""
-    from underact.manifold import ReachableMap, parse_path
+    from underact.grasping import MAX_SQUEEZE, initial_grasp
+    from underact.manifold import ReachableMap, parse_path, path_steps
     from underact.manifold import follow as follow_path
-    from underact.units import parse_quantity
 
-    step = parse_quantity(args.step, "length", what="--step")
-    if args.plot is not None and Path(args.plot).suffix.lower() not in (".png", ".svg"):
-        raise InvalidArgumentError(f"--plot {args.plot!r}: use a .png or .svg file")
-    grasp, root = _initial(args)
+    squeeze = length(args.squeeze, "--squeeze", largest=MAX_SQUEEZE)
+    step = length(args.step, "--step", largest=MAX_TRAVEL)
+    check_output(args.plot, "--plot", FIGURES)
+    if args.plot is not None and args.map is None:
+        raise InvalidArgumentError("--plot needs --map MAPFILE (the map to draw the path on)")
+    reachable = ReachableMap.load(args.map) if args.plot else None
+    grasp = grasp_from_args(args)
     waypoints = parse_path(args.path, len(grasp.tendons))
-    tr = follow_path(grasp, root, waypoints, step=step, max_friction=args.max_friction)
+    total = sum(path_steps(np.vstack([np.zeros(len(grasp.tendons)), waypoints]), step))
+    if total > MAX_FOLLOW_STEPS:
+        raise InvalidArgumentError(
+            f"--step {args.step!r}: the path would take {total:,} continuation steps; at most "
+            f"{MAX_FOLLOW_STEPS:,} are taken: give a larger --step"
+        )
+    root = initial_grasp(grasp, squeeze=squeeze).equilibrium
+    update, close = _progress("following the path")
+    try:
+        tr = follow_path(
+            grasp, root, waypoints, step=step, max_friction=args.max_friction, progress=update
+        )
+    finally:
+        close()
     pose = tr.object_pose()
-    if args.plot:
+    if reachable is not None:
         from underact.viz.figures import plot_path
 
-        if args.map is None:
-            raise InvalidArgumentError("--plot needs --map MAPFILE (the map to draw the path on)")
-        plot_path(ReachableMap.load(args.map), tr, args.plot)
+        plot_path(reachable, tr, args.plot)
     if args.json:
-        _print_json(
+        print_json(
             {
                 "alpha": tr.alpha.tolist(),
                 "object_pose": pose.tolist(),
@@ -155,10 +179,10 @@ def follow(args: argparse.Namespace) -> int:
             }
         )
         return 0
-    console = _console()
+    out = console()
     from rich.table import Table
 
-    table = Table(title=f"{grasp.hand.description.name}: object along the tendon path")
+    table = Table(title=f"{literal(grasp.hand.description.name)}: object along the tendon path")
     cols = (
         ["δα [mm]"]
         + (
@@ -168,10 +192,8 @@ def follow(args: argparse.Namespace) -> int:
         )
         + ["f"]
     )
-    from rich.markup import escape
-
     for c in cols:
-        table.add_column(escape(c), justify="right")
+        table.add_column(literal(c), justify="right")
     alpha0 = tr.alpha[0]
     marks = sorted({0, len(tr.alpha) - 1, *[int(i) for i in _segment_ends(tr.segment)]})
     for i in marks:
@@ -179,14 +201,14 @@ def follow(args: argparse.Namespace) -> int:
         p = pose[i]
         vals = [p[0] * 1e3, p[1] * 1e3, p[2] if grasp.hand.motion == "planar" else p[2] * 1e3]
         table.add_row(da, *(f"{v:.4g}" for v in vals), f"{tr.friction[i]:.3g}")
-    console.print(table)
+    out.print(table)
     if tr.lost:
-        console.print(
+        out.print(
             f"grasp lost ({tr.lost}) at δα = "
             + ", ".join(f"{v * 1e3:.4g} mm" for v in (tr.lost_at - alpha0))
         )
     else:
-        console.print("path followed to its end without losing the grasp")
+        out.print("path followed to its end without losing the grasp")
     return 0
 
 
@@ -201,8 +223,9 @@ def plot(args: argparse.Namespace) -> int:
     from underact.viz.figures import plot_map
 
     out = args.out or str(Path(args.mapfile).with_suffix(".png"))
+    check_output(out, "--out", FIGURES)
     written = plot_map(ReachableMap.load(args.mapfile), out)
-    print(f"wrote {written}")
+    print(f"wrote {printable(written)}")
     return 0
 
 
@@ -212,6 +235,7 @@ def view(args: argparse.Namespace) -> int:
     from underact.manifold import ReachableMap, parse_path
     from underact.manifold import follow as follow_path
 
+    check_output(args.html, "--html", (".html",))
     if args.target.endswith(".npz"):
         from underact.viz.meshcat_view import map_configurations
 
@@ -233,7 +257,7 @@ def view(args: argparse.Namespace) -> int:
 
     if args.html:
         written = meshcat_view.write_static_html(grasp, qs, args.html, reachable=reachable)
-        print(f"wrote {written}")
+        print(f"wrote {printable(written)}")
         return 0
     with meshcat_view.serve(grasp, qs, reachable=reachable) as url:
         print(f"meshcat view at {url} (Ctrl-C to stop)", flush=True)

@@ -103,7 +103,49 @@ BAD = [
     (["mobility", "missing.urdf", "--object", "cylinder:diameter=25mm"], "no such file"),
     (
         ["report", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--squeeze=-1mm"],
-        "must be > 0",
+        "--squeeze '-1mm': must be more than 0 mm",
+    ),
+    (
+        ["report", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--squeeze", "2"],
+        "--squeeze '2' is 2 m; allowed: less than 100 mm; no unit means metres: did you mean 2mm?",
+    ),
+    (
+        ["report", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--delta-alpha", "1,1mm"],
+        "--delta-alpha '1' is 1 m; allowed: magnitude less than 100 mm",
+    ),
+    (
+        ["map", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--step", "0.25"],
+        "--step '0.25' is 0.25 m; allowed: less than 40 mm; no unit means metres: did you "
+        "mean 0.25mm?",
+    ),
+    (
+        ["map", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--alpha-range", "5mm,9mm"],
+        "LO ≤ 0 ≤ HI",
+    ),
+    (
+        ["map", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--out", "map.txt"],
+        "--out 'map.txt': use a .npz file",
+    ),
+    (
+        [
+            "follow",
+            "ihy-pinch",
+            "--object",
+            "cylinder:diameter=20mm",
+            "--path",
+            "0,0; 1,1",
+            "--step",
+            "1e-6mm",
+        ],
+        "continuation steps; at most 100,000 are taken: give a larger --step",
+    ),
+    (
+        ["mobility", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--pads", "f1_pad,f1_pad"],
+        "--pads 'f1_pad,f1_pad': 'f1_pad' is given twice",
+    ),
+    (
+        ["mobility", "ihy-pinch", "--object", "cylinder:diameter=25"],
+        "did you mean mm?",
     ),
     (
         ["report", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--delta-alpha", "1mm"],

@@ -49,14 +49,14 @@ def test_follow_prints_poses_and_the_loss(capsys: pytest.CaptureFixture[str]) ->
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["map", *BASE, "--step", "0mm"], "must be > 0"),
-        (["map", *BASE, "--alpha-range", "1mm,2mm"], "must contain 0"),
+        (["map", *BASE, "--step", "0mm"], "must be more than 0 mm"),
+        (["map", *BASE, "--alpha-range", "1mm,2mm"], "LO ≤ 0 ≤ HI"),
         (["map", *BASE, "--out", "m.json"], "use a .npz file"),
         (["map", *BASE, "--plot", "m.gif"], "use a .png or .svg file"),
         (["follow", *BASE, "--path", "0,0; 1"], "waypoint 2"),
         (["plot", "missing.npz"], "no such file"),
         (["map", *BASE, "--max-friction", "-1"], "must be ≥ 0"),
-        (["follow", *BASE, "--path", "0,0; 1,1", "--step", "0mm"], "must be > 0"),
+        (["follow", *BASE, "--path", "0,0; 1,1", "--step", "0mm"], "must be more than 0 mm"),
     ],
 )
 def test_bad_manifold_arguments(

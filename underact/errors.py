@@ -64,7 +64,25 @@ class UnknownNameError(UnderactError, KeyError):
 
 
 class InvalidArgumentError(UnderactError, ValueError):
-    """An argument (from Python or the command line) is malformed or out of range."""
+    """An argument (from Python or the command line) is malformed or out of range.
+
+    The library names its own parameters (``squeeze``, ``contacts``); the command line shows
+    the flag instead (:meth:`for_flag`), so each speaks its caller's language.
+
+    Attributes:
+        parameter: The name of the parameter at fault, when the message starts with it.
+    """
+
+    def __init__(self, message: str, *, parameter: str | None = None) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+
+    def for_flag(self, flag: str) -> str:
+        """The message with its leading parameter name replaced by ``flag``."""
+        message = str(self)
+        if self.parameter and message.startswith(self.parameter):
+            return flag + message[len(self.parameter) :]
+        return f"{flag}: {message}"
 
 
 class ModelError(UnderactError):

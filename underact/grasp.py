@@ -62,18 +62,25 @@ class ContactClosure:
     limits_violated: tuple[str, ...]
 
 
+def default_contact(motion: str) -> str:
+    """The contact type a grasp uses unless told: ``rolling`` (planar), ``point`` (spatial)."""
+    return "rolling" if motion == "planar" else "point"
+
+
 class Grasp:
     """A hand holding an object through contacts on its pads, driven by its tendons.
 
     Args:
         hand: The hand model.
         obj: The object's shape.
-        contacts: One contact type for every pad (``"rolling"``), or one per pad in pad order.
-        pads: Names of the pads in contact (default: every pad of the hand, in file order).
+        contacts: One contact type for every pad (``"rolling"``), or one per pad in pad order;
+            ``None``: :func:`default_contact` of the hand's motion on every pad.
+        pads: Names of the pads in contact (default: every pad of the hand, in file order),
+            each at most once.
 
     Raises:
         InvalidArgumentError: a contact type that does not fit the hand (planar/spatial) or the
-            pad, or the wrong number of contact types.
+            pad, the wrong number of contact types, or a pad named twice.
         UnknownNameError: an unknown contact type or pad, listing the valid ones.
     """
 
@@ -81,7 +88,7 @@ class Grasp:
         self,
         hand: HandModel,
         obj: ObjectShape,
-        contacts: str | Sequence[str],
+        contacts: str | Sequence[str] | None = None,
         *,
         pads: Sequence[str] | None = None,
     ) -> None:
@@ -94,16 +101,24 @@ class Grasp:
             raise InvalidArgumentError(
                 f"hand {desc.name!r} has no pads; a grasp needs at least one"
             )
-        for name in pad_names:
+        for k, name in enumerate(pad_names):
             if name not in all_pads:
                 raise UnknownNameError("pad", name, list(all_pads))
+            if name in pad_names[:k]:
+                raise InvalidArgumentError(
+                    f"pads: {name!r} is named twice; each pad is in contact at most once",
+                    parameter="pads",
+                )
+        if contacts is None:
+            contacts = default_contact(hand.motion)
         kinds = [contacts] * len(pad_names) if isinstance(contacts, str) else list(contacts)
         if len(kinds) == 1 and len(pad_names) > 1:
             kinds = kinds * len(pad_names)
         if len(kinds) != len(pad_names):
             raise InvalidArgumentError(
-                f"--contact: {len(kinds)} contact types for {len(pad_names)} pads "
-                f"({', '.join(pad_names)}); give one type for all pads or one per pad"
+                f"contacts: {len(kinds)} contact types for {len(pad_names)} pads "
+                f"({', '.join(pad_names)}); give one type for all pads or one per pad",
+                parameter="contacts",
             )
         self.contacts = []
         for pad_name, kind in zip(pad_names, kinds, strict=True):
@@ -115,14 +130,16 @@ class Grasp:
                     if registry.contacts.get(n).motion == hand.motion
                 ]
                 raise InvalidArgumentError(
-                    f"--contact {kind}: a {cls.motion} contact, but hand {desc.name!r} is "
-                    f"{hand.motion}; {hand.motion} contact types: {', '.join(fitting)}"
+                    f"contacts {kind}: a {cls.motion} contact, but hand {desc.name!r} is "
+                    f"{hand.motion}; {hand.motion} contact types: {', '.join(fitting)}",
+                    parameter="contacts",
                 )
             pad = all_pads[pad_name]
             if pad.shape not in cls.pad_shapes:
                 raise InvalidArgumentError(
-                    f"--contact {kind}: pad {pad_name!r} is {pad.shape}; {kind} needs one of "
-                    + ", ".join(cls.pad_shapes)
+                    f"contacts {kind}: pad {pad_name!r} is {pad.shape}; {kind} needs one of "
+                    + ", ".join(cls.pad_shapes),
+                    parameter="contacts",
                 )
             self.contacts.append(cls(pad, obj))
         self.tendons = [registry.tendons.get(t.route)(t) for t in desc.tendons]

@@ -24,10 +24,16 @@ from underact.equilibrium import (
     build_equilibrium,
     solve_equilibrium,
 )
-from underact.errors import GraspError
+from underact.errors import GraspError, InvalidArgumentError
 from underact.grasp import Grasp
 
 FloatArray = NDArray[np.float64]
+
+#: The squeeze [m] of an initial grasp unless told: the paper's 2 mm of tendon past first contact.
+DEFAULT_SQUEEZE = 0.002
+
+#: Squeezes [m] from this on are refused: a hand's tendon travel is tens of millimetres.
+MAX_SQUEEZE = 0.1
 
 
 @dataclass(frozen=True)
@@ -121,10 +127,26 @@ def close_on_object(
     )
 
 
+def check_squeeze(squeeze: float) -> float:
+    """``squeeze`` [m] if it is a usable squeeze: more than 0 (the pads must press) and less
+    than :data:`MAX_SQUEEZE`.
+
+    Raises:
+        InvalidArgumentError: naming ``squeeze``, its value and the range allowed.
+    """
+    if not 0.0 < squeeze < MAX_SQUEEZE:
+        raise InvalidArgumentError(
+            f"squeeze {squeeze:g} m: allowed: more than 0 m (the pads must press on the object) "
+            f"and less than {MAX_SQUEEZE:g} m",
+            parameter="squeeze",
+        )
+    return squeeze
+
+
 def initial_grasp(
     grasp: Grasp,
     *,
-    squeeze: float = 0.002,
+    squeeze: float = DEFAULT_SQUEEZE,
     steps: int = 4,
     settings: SolverSettings | None = None,
     require: bool = True,
@@ -133,7 +155,7 @@ def initial_grasp(
 
     Args:
         grasp: The grasp.
-        squeeze: Tendon shortening past first contact [m].
+        squeeze: Tendon shortening past first contact [m], in ``(0, MAX_SQUEEZE)``.
         steps: Continuation steps for the squeeze (shortened where a step fails to converge,
             down to 1/64 of the first).
         settings: Solver settings.
@@ -141,9 +163,15 @@ def initial_grasp(
             carries the unconverged equilibrium (its ``status`` and ``reason`` say why).
 
     Raises:
+        InvalidArgumentError: a squeeze that is not in ``(0, MAX_SQUEEZE)`` or ``steps < 1``.
         GraspError: the pads cannot reach the object.
         EquilibriumNotFound: the squeezed equilibrium was not found (carries the result).
     """
+    check_squeeze(squeeze)
+    if not (isinstance(steps, int) and steps >= 1):
+        raise InvalidArgumentError(
+            f"steps {steps!r}: must be a whole number ≥ 1", parameter="steps"
+        )
     alpha_touch, touch = close_on_object(grasp, settings=settings)
     q = touch.q.copy()
     state = grasp.state(q, order=1)

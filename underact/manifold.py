@@ -14,6 +14,7 @@ A :class:`ReachableMap` saves to a versioned, self-describing ``.npz`` file, wri
 from __future__ import annotations
 
 import functools
+import itertools
 import json
 import os
 import time
@@ -806,6 +807,18 @@ def parse_path(text: str, n_tendons: int) -> FloatArray:
     return np.array(points, dtype=float)
 
 
+#: Most continuation steps :func:`follow` takes unless told (a step of 1e-6 mm would take hours).
+MAX_FOLLOW_STEPS = 100_000
+
+
+def path_steps(waypoints: FloatArray, step: float) -> list[int]:
+    """Continuation steps of each segment of a path at most ``step`` [m] long per input."""
+    return [
+        max(1, int(np.ceil(np.max(np.abs(b - a)) / step - 1e-9)))
+        for a, b in itertools.pairwise(waypoints)
+    ]
+
+
 def follow(
     grasp: Grasp,
     root: Equilibrium,
@@ -814,25 +827,46 @@ def follow(
     step: float = 0.0001,
     max_friction: float | None = None,
     settings: SolverSettings | None = None,
+    max_steps: int = MAX_FOLLOW_STEPS,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
     """Drive the tendons through ``waypoints`` (offsets from the root's inputs [m]) by
-    continuation in steps of at most ``step``; stop where the grasp is lost (:func:`judge`)."""
+    continuation in steps of at most ``step`` [m]; stop where the grasp is lost (:func:`judge`).
+
+    ``progress(done, total)`` is called after each step. A path that would need more than
+    ``max_steps`` steps is refused before any is taken.
+
+    Raises:
+        InvalidArgumentError: ``step`` not positive, waypoints of the wrong shape or not
+            finite, or more than ``max_steps`` steps needed (the message says how many).
+    """
     _check_friction(max_friction)
     if not step > 0:
-        raise InvalidArgumentError(f"--step {step:g} m: must be > 0")
+        raise InvalidArgumentError(f"step {step:g} m: must be > 0", parameter="step")
     points = np.asarray(waypoints, dtype=float)
     n_t = len(grasp.tendons)
-    if points.ndim != 2 or points.shape[1] != n_t:
-        raise InvalidArgumentError(f"path: waypoints need {n_t} tendon offsets each")
+    if points.ndim != 2 or points.shape[1] != n_t or not np.all(np.isfinite(points)):
+        raise InvalidArgumentError(
+            f"waypoints: need {n_t} finite tendon offsets each", parameter="waypoints"
+        )
     if not np.allclose(points[0], 0.0):
         points = np.vstack([np.zeros(n_t), points])
+    counts = path_steps(points, step)
+    total = sum(counts)
+    if total > max_steps:
+        raise InvalidArgumentError(
+            f"step {step:g} m: the path would take {total:,} continuation steps; at most "
+            f"{max_steps:,} are taken: use a step of at least "
+            f"{max(np.abs(np.diff(points, axis=0)).max(axis=1).sum() / max_steps, step):.3g} m",
+            parameter="step",
+        )
     alpha0 = np.asarray(root.problem.alpha, dtype=float)
     alphas, qs, fs, segs = [alpha0.copy()], [root.q.copy()], [judge(root).friction], [0]
     q = root.q
     lost, lost_at = "", None
-    for s in range(len(points) - 1):
+    done = 0
+    for s, n in enumerate(counts):
         a, b = points[s], points[s + 1]
-        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / step - 1e-9)))
         for k in range(1, n + 1):
             target = alpha0 + a + (b - a) * k / n
             problem = build_equilibrium(
@@ -851,6 +885,9 @@ def follow(
             qs.append(q.copy())
             fs.append(node.friction)
             segs.append(s)
+            done += 1
+            if progress is not None:
+                progress(done, total)
         if lost:
             break
     return Trajectory(

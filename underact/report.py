@@ -31,7 +31,7 @@ from underact.equilibrium import (
 )
 from underact.errors import InvalidArgumentError
 from underact.grasp import Grasp
-from underact.grasping import InitialGrasp, initial_grasp
+from underact.grasping import DEFAULT_SQUEEZE, InitialGrasp, initial_grasp
 
 FloatArray = NDArray[np.float64]
 
@@ -89,7 +89,7 @@ class Report:
     def to_dict(self, units: str = "si") -> dict[str, Any]:
         """JSON-ready dictionary; ``units`` is ``si`` or ``paper`` (mm, N, rad, mN·m)."""
         if units not in ("si", "paper"):
-            raise InvalidArgumentError(f"--units {units!r}: allowed: si, paper")
+            raise InvalidArgumentError(f"units {units!r}: allowed: si, paper", parameter="units")
         conv = _converter(units)
         g = self.grasp
         eq = self.equilibrium
@@ -269,7 +269,7 @@ def _wrench_dict(
 def build_report(
     grasp: Grasp,
     *,
-    squeeze: float = 0.002,
+    squeeze: float = DEFAULT_SQUEEZE,
     delta_alpha: Sequence[float] | None = None,
     wrench: Sequence[float] | None = None,
     rules: bool = True,
@@ -295,17 +295,14 @@ def build_report(
         GraspError: the pads cannot reach the object.
         InvalidArgumentError: wrong number of ``delta_alpha`` or ``wrench`` values.
     """
-    if not squeeze > 0.0:
-        raise InvalidArgumentError(
-            f"--squeeze {squeeze:g} m: must be > 0 (a positive normal force)"
-        )
     initial = initial_grasp(grasp, squeeze=squeeze, settings=settings, require=False)
     n_t = len(grasp.tendons)
     da = np.zeros(n_t) if delta_alpha is None else np.asarray(delta_alpha, dtype=float)
     if da.size != n_t:
         raise InvalidArgumentError(
-            f"--delta-alpha: {da.size} values for {n_t} tendons "
-            f"({', '.join(t.label for t in grasp.tendons)})"
+            f"delta_alpha: {da.size} values for {n_t} tendons "
+            f"({', '.join(t.label for t in grasp.tendons)})",
+            parameter="delta_alpha",
         )
     eq = initial.equilibrium
     moved = np.any(da != 0.0) or (wrench is not None and np.any(np.asarray(wrench) != 0.0))

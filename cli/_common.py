@@ -1,0 +1,177 @@
+"""What every subcommand shares: printing text from files literally, JSON, lists, lengths with
+their units, output paths checked before the work starts.
+
+Names in a hand file come from strangers: :func:`literal` prints them as text — rich markup
+(``[bold]``, ``[/]``) escaped, control and bidirectional-override characters shown as escapes —
+and the console never turns ``:x:`` into an emoji. Our own captions keep their markup.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from underact.errors import InvalidArgumentError
+
+#: C0 and C1 control characters, zero-width and bidirectional-override characters: shown as
+#: escapes so that a name cannot move the cursor, recolour the terminal or reorder a line.
+_UNPRINTABLE = re.compile(r"[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2066-\u2069\ufeff]")
+
+
+def printable(text: object) -> str:
+    """``text`` as one printable line: control characters as ``\\xNN`` / ``\\uNNNN``."""
+
+    def escape(match: re.Match[str]) -> str:
+        code = ord(match.group())
+        return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+
+    return _UNPRINTABLE.sub(escape, str(text))
+
+
+def literal(text: object) -> str:
+    """``text`` (a name from a file) for a rich console: printable, with markup escaped."""
+    from rich.markup import escape
+
+    return escape(printable(text))
+
+
+def console() -> Any:
+    """A rich console: our markup on, emoji codes and automatic highlighting off."""
+    from rich.console import Console
+
+    return Console(highlight=False, soft_wrap=True, markup=True, emoji=False)
+
+
+def print_json(obj: object) -> None:
+    """``obj`` as indented JSON on stdout (NaN refused: it is not JSON)."""
+    json.dump(obj, sys.stdout, indent=2, allow_nan=False, default=_json_default)
+    sys.stdout.write("\n")
+
+
+def _json_default(value: object) -> object:
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def split(text: str | None, flag: str, *, unique: bool = False) -> list[str] | None:
+    """The items of a comma-separated flag value (``None`` when the flag is absent).
+
+    Raises:
+        InvalidArgumentError: an empty item, or (``unique``) an item given twice.
+    """
+    if text is None:
+        return None
+    items = [t.strip() for t in text.split(",")]
+    if not all(items):
+        raise InvalidArgumentError(f"{flag} {text!r}: empty item in the comma-separated list")
+    if unique:
+        seen: set[str] = set()
+        for item in items:
+            if item in seen:
+                raise InvalidArgumentError(f"{flag} {text!r}: {item!r} is given twice")
+            seen.add(item)
+    return items
+
+
+def mm(value: float) -> str:
+    """A length [m] printed in mm with its unit."""
+    return f"{value * 1e3:.4g} mm"
+
+
+def fmt(value: float | None, unit: str = "", digits: int = 4) -> str:
+    """A number with its unit; ``—`` for a missing value."""
+    if value is None:
+        return "—"
+    text = f"{value:.{digits}g}"
+    return f"{text} {unit}".rstrip()
+
+
+def limit(value: float, unit: str) -> str:
+    """A joint limit: rad for an angle, mm for a length, ``—`` when unbounded."""
+    if not math.isfinite(value):
+        return "—"
+    return f"{value:.4g} rad" if unit == "angle" else mm(value)
+
+
+def length(text: str, flag: str, *, largest: float, signed: bool = False) -> float:
+    """A length flag's value in metres: positive (or, ``signed``, any sign) and below
+    ``largest`` in magnitude.
+
+    A number without a unit is metres, as everywhere; when that makes the value implausibly
+    large, the message asks whether millimetres were meant (``--squeeze 2`` is 2 m).
+
+    Raises:
+        InvalidArgumentError: naming the flag, the value, the range allowed and the likely fix.
+    """
+    from underact.units import parse_quantity
+
+    value = parse_quantity(text, "length", what=flag)
+    if not signed and not value > 0.0:
+        raise InvalidArgumentError(f"{flag} {text!r}: must be more than 0 mm")
+    if abs(value) >= largest:
+        hint = ""
+        if re.fullmatch(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*", text):
+            hint = f"; no unit means metres: did you mean {text.strip()}mm?"
+        allowed = f"{'magnitude ' if signed else ''}less than {mm(largest)}"
+        raise InvalidArgumentError(f"{flag} {text!r} is {value:.4g} m; allowed: {allowed}{hint}")
+    return value
+
+
+def lengths(text: str, flag: str, count: int, *, largest: float) -> list[float]:
+    """``count`` comma-separated signed lengths [m], each of magnitude below ``largest``."""
+    items = split(text, flag) or []
+    if len(items) != count:
+        raise InvalidArgumentError(f"{flag} {text!r}: {len(items)} values; expected {count}")
+    return [length(item, flag, largest=largest, signed=True) for item in items]
+
+
+def check_output(path: str | None, flag: str, suffixes: Sequence[str]) -> None:
+    """Refuse an output path before any work: wrong suffix, a folder, an unwritable place.
+
+    The file's folder must exist and be writable, or be creatable inside a writable folder
+    (outputs are written atomically into it later).
+
+    Raises:
+        InvalidArgumentError: naming the flag, the path and what is wrong.
+    """
+    if path is None:
+        return
+    target = Path(path)
+    if target.suffix.lower() not in suffixes:
+        raise InvalidArgumentError(f"{flag} {path!r}: use a {' or '.join(suffixes)} file")
+    if target.is_dir():
+        raise InvalidArgumentError(f"{flag} {path!r} is a folder; give a file name")
+    folder = target.absolute().parent
+    existing = folder
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InvalidArgumentError(
+            f"{flag} {path!r}: {existing} is a file, so the folder {folder} cannot be made"
+        )
+    if not os.access(existing, os.W_OK | os.X_OK):
+        where = "its folder" if existing == folder else f"{existing}, where its folder would go,"
+        raise InvalidArgumentError(f"{flag} {path!r}: {where} is not writable")
+
+
+def load_hand(args: argparse.Namespace) -> Any:
+    """The hand named by ``HAND``, ``--annotations`` and ``--allow-outside-includes``."""
+    from underact.api import load_hand as load
+
+    return load(
+        args.hand,
+        annotations=args.annotations,
+        allow_outside_includes=args.allow_outside_includes,
+    )

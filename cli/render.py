@@ -1,0 +1,205 @@
+"""Printing a report (``underact report``) as text: the equilibrium, forces, stability,
+sensitivities and design rules, every number with its unit.
+
+Works from the report's JSON dictionary (:meth:`underact.report.Report.to_dict`), so the text
+and ``--json`` say the same. Names from the hand file are printed literally.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from underact.cli._common import console, fmt, literal
+
+
+def print_report(d: dict[str, Any]) -> None:
+    """Print the report ``d`` (a :meth:`~underact.report.Report.to_dict`) on stdout.
+
+    An equilibrium that was not found is shown as such — its status, residuals and reason —
+    without the forces, stability table and sensitivities of a grasp that does not exist.
+    """
+    out = console()
+    u = d["units"]
+    L = u["length"]
+    eq = d["equilibrium"]
+    out.print(
+        f"[bold]{literal(d['hand'])}[/bold] holding a {d['object']['kind']} of radius "
+        f"{fmt(d['object']['radius'], L)}; contacts: "
+        + ", ".join(f"{literal(c['pad'])} {literal(c['type'])}" for c in d["contacts"])
+    )
+    m = d["mobility"]
+    out.print(
+        f"Mobility: Grübler {m['grubler']} DOF, instantaneous {m['instantaneous']} DOF "
+        f"({m['instantaneous_nominal']} DOF without extra flexure modes), overconstraint "
+        f"{m['overconstraint']}, {m['actuators']} actuators"
+    )
+    ig = d["initial_grasp"]
+    out.print(
+        "Initial grasp: tendons at first contact "
+        + ", ".join(fmt(a, L) for a in ig["alpha_touch"])
+        + f", squeezed by {fmt(ig['squeeze'], L)}"
+        + (
+            "; then δα " + ", ".join(fmt(a, L) for a in d["inputs"]["delta_alpha"])
+            if any(d["inputs"]["delta_alpha"])
+            else ""
+        )
+        + (
+            "; wrench " + ", ".join(f"{k} {fmt(v)}" for k, v in d["inputs"]["wrench"].items())
+            if any(d["inputs"]["wrench"].values())
+            else ""
+        )
+    )
+    if not eq["converged"]:
+        _print_failed(out, eq)
+        _print_design_rules(out, d)
+        return
+    pose = eq["object_pose"]
+    out.print(
+        f"Equilibrium: converged in {eq['iterations']} SQP iterations (stationarity "
+        f"{eq['stationarity']:.2g}, constraint violation {eq['constraint_violation']:.2g}); "
+        "object at "
+        + ", ".join(
+            f"{k} {fmt(v, L if k in 'xyz' else ('rad' if k == 'psi' else ''))}"
+            for k, v in pose.items()
+        )
+        + (
+            f"; active limits: {', '.join(literal(a) for a in eq['active_limits'])}"
+            if eq["active_limits"]
+            else ""
+        )
+    )
+    _print_forces(out, d)
+    _print_stability(out, d)
+    if d["sensitivity"] is None:
+        out.print(f"[yellow]{literal(d['sensitivity_refused'])}[/yellow]")
+    else:
+        for key, title in (
+            ("compliance", "Compliance C"),
+            ("mobility", "Mobility M"),
+            ("contact_stiffness", "Contact-force sensitivity K_λ"),
+        ):
+            out.print(matrix_table(d["sensitivity"][key], title))
+    _print_design_rules(out, d)
+
+
+def _print_failed(out: Any, eq: dict[str, Any]) -> None:
+    out.print(
+        f"[bold red]Equilibrium NOT found[/bold red] (status {literal(eq['status'])}, after "
+        f"{eq['iterations']} SQP iterations; stationarity {eq['stationarity']:.2g}, constraint "
+        f"violation {eq['constraint_violation']:.2g}): {literal(eq['reason'])}"
+    )
+    if eq["active_limits"]:
+        out.print(
+            "  at the last iterate, on their limits: "
+            + ", ".join(literal(a) for a in eq["active_limits"])
+        )
+    out.print(
+        "  no forces, stability or sensitivities are reported: there is no grasp to report on "
+        "(try a smaller --squeeze, or check that the pads can reach the object)"
+    )
+
+
+def _print_forces(out: Any, d: dict[str, Any]) -> None:
+    from rich.table import Table
+
+    u = d["units"]
+    F, Mo = u["force"], u["moment"]
+    table = Table(title="Forces")
+    for col in ("contact", "normal", "shear", "moment"):
+        table.add_column(col)
+    for c in d["forces"]["contacts"]:
+        table.add_row(
+            literal(c["pad"]),
+            fmt(c["normal"], F),
+            ", ".join(fmt(s, F) for s in c["shear"]),
+            fmt(c["moment"], Mo),
+        )
+    out.print(table)
+    out.print(
+        "Tendon tensions: "
+        + ", ".join(f"{literal(t['name'])} {fmt(t['tension'], F)}" for t in d["forces"]["tendons"])
+    )
+
+
+def _print_stability(out: Any, d: dict[str, Any]) -> None:
+    from rich.table import Table
+
+    L = d["units"]["length"]
+    st = d["stability"]
+    table = Table(title=f"Stability: {'STABLE' if st['stable'] else 'NOT stable'}")
+    for col in ("condition", "holds", "margin", "detail"):
+        table.add_column(col)
+    for c in st["conditions"]:
+        table.add_row(
+            literal(c["name"]),
+            "yes" if c["satisfied"] else "NO",
+            literal(f"{c['margin']:.4g} {c['unit']}"),
+            literal(c["detail"]),
+        )
+    out.print(table)
+    out.print(f"Friction cost f (eq. 21): {fmt(d['friction_cost'])} (friction coefficient needed)")
+    fc = d["finger_clearance"]
+    if fc is not None:
+        line = f"Finger clearance: {fmt(fc['distance'], L)} ({literal(fc['pair'])})"
+        if fc["interpenetrating"]:
+            line = (
+                "[yellow]warning:[/yellow] the fingers interpenetrate: "
+                f"{fmt(-fc['distance'], L)} of overlap ({literal(fc['pair'])}); nothing in the "
+                "mechanics stops one finger passing through another"
+            )
+        out.print(line)
+
+
+def _print_design_rules(out: Any, d: dict[str, Any]) -> None:
+    r = d["design_rules"]
+    if r is None:
+        return
+    u = d["units"]
+    L, F = u["length"], u["force"]
+    out.print(
+        "Design rules: elastic restoration "
+        f"{'passes' if r['elastic_restoration']['passes'] else 'FAILS'} "
+        f"(smallest eigenvalue {r['elastic_restoration']['smallest_eigenvalue']:.4g}); "
+        f"passive normal force {'passes' if r['passive_normal_force']['passes'] else 'FAILS'} ("
+        + ", ".join(fmt(n, F) for n in r["passive_normal_force"]["normal_forces"])
+        + ")"
+    )
+    for c in r["instant_centres"]:
+        where = (
+            "at infinity"
+            if c["centre"] is None
+            else "(" + ", ".join(fmt(v, L) for v in c["centre"]) + ")"
+        )
+        out.print(
+            f"  {literal(c['pad'])}: instant centre {where}, "
+            f"{fmt(c['distance_to_force_line'], L)} from the "
+            f"force line, force at {fmt(math.degrees(c['angle']), 'deg', 3)} to it"
+            + (
+                " — [red]points at the centre: buckling-prone[/red]"
+                if c["points_at_centre"]
+                else ""
+            )
+        )
+    b = r["buckling"]
+    out.print(
+        "  squeeze continuation: "
+        + (
+            f"grasp lost {fmt(b['squeeze'], L)} past the initial squeeze ({literal(b['reason'])})"
+            if b["squeeze"] is not None
+            else f"stable up to {fmt(b['max_squeeze'], L)} more"
+        )
+    )
+
+
+def matrix_table(m: dict[str, Any], title: str) -> Any:
+    """A labelled matrix (rows and columns with their units) as a rich table."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    table.add_column("")
+    for col, unit in zip(m["cols"], m["col_units"], strict=True):
+        table.add_column(literal(f"per {col} [{unit}]"), justify="right")
+    for row, unit, values in zip(m["rows"], m["row_units"], m["matrix"], strict=True):
+        table.add_row(literal(f"{row} [{unit}]"), *(f"{v:.4g}" for v in values))
+    return table
