@@ -18,6 +18,9 @@ from underact.cli._common import (
 )
 from underact.errors import InvalidArgumentError
 
+#: Exit status of ``report`` when the equilibrium was not found (the report says why).
+NO_EQUILIBRIUM = 1
+
 
 # ---------------------------------------------------------------------- hands
 def hands(args: argparse.Namespace) -> int:
@@ -311,8 +314,8 @@ def report(args: argparse.Namespace) -> int:
     data = rep.to_dict(args.units)
     if args.json:
         print_json(data)
-        return 0
-    from underact.cli.render import print_report
+    else:
+        from underact.cli.render import print_report
 
-    print_report(data)
-    return 0
+        print_report(data)
+    return 0 if data["equilibrium"]["converged"] else NO_EQUILIBRIUM

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from underact import registry
+from underact._native import captured_stderr
 from underact.description.types import HandDescription, JointAnnotation, UrdfJoint
 from underact.errors import ModelError, UnknownNameError
 
@@ -189,17 +190,22 @@ class HandModel:
         if kind not in kinds:
             raise ModelError(f"geometry kind {kind!r}: allowed: visual, collision")
         dirs = [str(p) for p in self.description.package_dirs]
-        try:
-            return pin.buildGeomFromUrdfString(
-                self.pin_model,
-                self.description.urdf_xml.decode("utf-8"),
-                kinds[kind],
-                package_dirs=dirs,
-            )
-        except ValueError as exc:
-            raise ModelError(
-                f"{self.description.urdf_path}: {exc} (searched package folders: {', '.join(dirs)})"
-            ) from None
+        with captured_stderr() as printed:
+            try:
+                return pin.buildGeomFromUrdfString(
+                    self.pin_model,
+                    self.description.urdf_xml.decode("utf-8"),
+                    kinds[kind],
+                    package_dirs=dirs,
+                )
+            except (RuntimeError, ValueError) as exc:
+                failure = str(exc)
+        detail = printed.summary()
+        raise ModelError(
+            f"{self.description.urdf_path}: {failure}"
+            + (f" ({detail})" if detail else "")
+            + f" (searched package folders: {', '.join(dirs)})"
+        )
 
     def finger_clearance(self, q_pin: FloatArray) -> tuple[float, str] | None:
         """Smallest distance [m] between collision geometry on different fingers, and the pair.
@@ -339,9 +345,13 @@ class HandModel:
 
 
 def _build_urdf_model(description: HandDescription) -> pin.Model:
-    try:
-        return pin.buildModelFromXML(description.urdf_xml.decode("utf-8"))
-    except (RuntimeError, ValueError) as exc:  # Pinocchio raises RuntimeError on bad URDF
-        raise ModelError(
-            f"{description.urdf_path}: Pinocchio could not build the model: {exc}"
-        ) from None
+    with captured_stderr() as printed:
+        try:
+            return pin.buildModelFromXML(description.urdf_xml.decode("utf-8"))
+        except (RuntimeError, ValueError) as exc:  # Pinocchio raises RuntimeError on bad URDF
+            failure = str(exc)
+    detail = printed.summary()
+    raise ModelError(
+        f"{description.urdf_path}: Pinocchio could not build the model: "
+        + (f"{detail} ({failure})" if detail else failure)
+    )

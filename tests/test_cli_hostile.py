@@ -1,0 +1,178 @@
+"""The command line against hostile or careless input: names printed literally, one line for
+every failure, output paths checked before the work, unit slips caught."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from underact.cli import main as cli_main
+from underact.cli.main import main
+from underact.hands import bundled_hands
+
+SHAPE = ("--object", "cylinder:diameter=25mm")
+
+#: A pad name with rich markup, an emoji code, a C1 control character and a bidi override.
+WEIRD_PAD = "f1[/]pad[bold]:x:\u0085\u202e"
+WEIRD_TENDON = "t[red]2"
+WEIRD_HAND = "hand[/]:smile:"
+
+
+def run(capfd: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capfd.readouterr()
+    return code, out, err
+
+
+def one_error_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def weird_hand(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    text = bundled_hands()["ihy-pinch-simple"].path.read_text(encoding="utf-8")
+    text = text.replace('name="f1_pad"', f'name="{WEIRD_PAD}"')
+    text = text.replace('name="f2_tendon"', f'name="{WEIRD_TENDON}"')
+    text = re.sub(r'<robot name="[^"]*"', f'<robot name="{WEIRD_HAND}"', text, count=1)
+    path = tmp_path_factory.mktemp("weird") / "hand.urdf"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info"],
+        ["mobility", *SHAPE],
+        ["report", *SHAPE, "--no-design-rules"],
+    ],
+)
+def test_names_from_files_are_printed_literally(
+    capfd: pytest.CaptureFixture[str], weird_hand: Path, argv: list[str]
+) -> None:
+    code, out, err = run(capfd, argv[0], str(weird_hand), *argv[1:])
+    assert code == 0, err
+    assert WEIRD_HAND in out  # not "hand" with its markup eaten, nor an emoji
+    assert "\u0085" not in out and "\u202e" not in out  # control characters escaped
+    if argv[0] != "info":  # info's pad table may truncate the long name
+        assert "f1[/]pad[bold]:x:\\x85\\u202e" in out
+    if argv[0] != "mobility":
+        assert WEIRD_TENDON in out
+
+
+def test_info_keeps_its_own_unit_brackets(capfd: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capfd, "info", "ihy-pinch")
+    assert code == 0
+    assert "(one per rolling pad, [m])" in out and "x [m], y [m], ψ [rad]" in out
+
+
+def test_a_parser_error_is_one_line_without_raw_native_output(
+    capfd: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    text = bundled_hands()["ihy-pinch-simple"].path.read_text(encoding="utf-8")
+    path = tmp_path / "nan.urdf"
+    path.write_text(re.sub(r'lower="[^"]*"', 'lower="nan"', text, count=1), encoding="utf-8")
+    code, out, err = run(capfd, "info", str(path))
+    assert code == 2 and out == ""
+    line = one_error_line(err)
+    assert line.startswith("underact: error: ") and str(path) in line
+    assert "nan" in line and "joint.cpp" not in line
+
+
+def test_a_signed_value_after_a_space_is_a_value(capfd: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(
+        capfd,
+        "report",
+        "ihy-pinch-simple",
+        *SHAPE,
+        "--delta-alpha",
+        "-0.5mm,0.5mm",
+        "--no-design-rules",
+        "--json",
+    )
+    assert code == 0, err
+    assert json.loads(out)["inputs"]["delta_alpha"] == pytest.approx([-0.0005, 0.0005])
+
+
+def test_an_output_below_a_file_is_refused_before_the_work(
+    capfd: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    import underact.manifold
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the map was computed although its output cannot be written")
+
+    monkeypatch.setattr(underact.manifold, "map_manifold", never)
+    code, out, err = run(capfd, "map", "ihy-pinch", *SHAPE, "--out", str(blocker / "m.npz"))
+    assert code == 2 and out == ""
+    assert "is a file, so the folder" in one_error_line(err)
+    code, _, err = run(capfd, "map", "ihy-pinch", *SHAPE, "--plot", str(tmp_path))
+    assert code == 2 and "use a .png or .svg file" in one_error_line(err)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
+def test_an_unwritable_output_folder_is_refused(
+    capfd: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        code, _, err = run(capfd, "map", "ihy-pinch", *SHAPE, "--out", str(locked / "m.npz"))
+    finally:
+        locked.chmod(0o700)
+    assert code == 2 and "not writable" in one_error_line(err)
+
+
+@pytest.mark.parametrize(
+    ("raised", "code", "message"),
+    [
+        (KeyboardInterrupt(), 130, "underact: interrupted; nothing written"),
+        (
+            PermissionError(13, "Permission denied", "/somewhere/out.npz"),
+            2,
+            "underact: error: /somewhere/out.npz: Permission denied",
+        ),
+        (ZeroDivisionError("float division by zero"), 3, "underact: internal error"),
+    ],
+)
+def test_every_failure_is_one_line(
+    capfd: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    raised: BaseException,
+    code: int,
+    message: str,
+) -> None:
+    def fail(args: object) -> int:
+        raise raised
+
+    monkeypatch.setattr(cli_main, "_run", fail)
+    monkeypatch.delenv("UNDERACT_DEBUG", raising=False)
+    got, out, err = run(capfd, "info", "ihy-pinch")
+    assert got == code and out == ""
+    assert one_error_line(err).startswith(message)
+
+
+def test_a_failed_equilibrium_is_not_printed_as_a_grasp(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    # 50 mm of squeeze drives both distal flexures onto their stops: no equilibrium
+    code, out, err = run(
+        capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules"
+    )
+    assert code == 1, err
+    assert "Equilibrium NOT found" in out and "f1_distal.mode1 upper" in out
+    assert "Forces" not in out and "Tendon tensions" not in out and "Stability" not in out
+    code, out, _ = run(
+        capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules", "--json"
+    )
+    assert code == 1 and json.loads(out)["equilibrium"]["converged"] is False
