@@ -20,10 +20,9 @@ planar hand is seen from above, down the palm's z axis.
 
 Two ways out: :func:`write_static_html` writes a self-contained page (about 1 MB, renders
 offline) and :func:`serve` runs an interactive viewer on ``127.0.0.1``. Either way the meshcat
-server is a subprocess that this module starts itself (its web server bound to localhost only,
-unlike meshcat's default of every interface), kills in a ``finally`` and, on Linux, asks the
-kernel to kill should this process die first (``PR_SET_PDEATHSIG``: strictly, when the thread
-that started it ends, so start a view from a thread that outlives it, e.g. the main one).
+server is a subprocess of ours, bound to localhost and killed in a ``finally``
+(:mod:`underact.viz.meshcat_server`); start a view from a thread that outlives it (e.g. the
+main one).
 
 ``meshcat`` and ``pinocchio.visualize`` are imported only when a view is built.
 """
@@ -35,11 +34,7 @@ import contextlib
 import io
 import os
 import subprocess
-import sys
-import tempfile
-import time
-import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -48,7 +43,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from underact.errors import InvalidArgumentError, UnderactError
+from underact.errors import InvalidArgumentError
+from underact.viz.meshcat_server import (
+    ViewerError,
+    connect,
+    kill,
+    start_server,
+    timeouts_as_viewer_errors,
+)
 
 if TYPE_CHECKING:
     from underact.grasp import Grasp
@@ -71,8 +73,6 @@ MAX_FRAMES = 400
 CAMERA_FOV_DEG = 75.0
 #: Zoom of the camera (the view's field is about 28° instead of 75°).
 CAMERA_ZOOM = 3.0
-#: Seconds to wait for the meshcat server to start, and for any reply from it.
-SERVER_TIMEOUT = 30.0
 
 #: Scene-tree paths (relative to meshcat's root).
 ROOT = "underact"
@@ -81,26 +81,7 @@ MAP_NODE = f"{ROOT}/reachable"
 OBJECT_GEOMETRY = "underact_object"
 MARKER_GEOMETRY = "underact_object_marker"
 
-# The meshcat server, with its web server bound to 127.0.0.1 (meshcat's own listens on every
-# interface; its ZeroMQ socket is already on 127.0.0.1).
-_SERVER_CODE = """
-import sys
-import tornado.web
-_listen = tornado.web.Application.listen
-def _listen_localhost(self, port, address=None, **kwargs):
-    return _listen(self, port, address="127.0.0.1", **kwargs)
-tornado.web.Application.listen = _listen_localhost
-sys.argv = ["meshcat-server"]
-from meshcat.servers.zmqserver import main
-main()
-"""
 
-
-class ViewerError(UnderactError):
-    """The meshcat server could not be started or stopped answering."""
-
-
-# ---------------------------------------------------------------------------------- colours
 def friction_colors(
     friction: ArrayLike, *, lo: float | None = None, hi: float | None = None
 ) -> tuple[FloatArray, float, float]:
@@ -165,66 +146,6 @@ def _subsample(items: NDArray[Any], max_frames: int | None) -> NDArray[Any]:
     return items[pick]
 
 
-# ---------------------------------------------------------------------------------- server
-def _start_server(timeout: float = SERVER_TIMEOUT) -> tuple[subprocess.Popen[bytes], str, str]:
-    """Start a meshcat server bound to 127.0.0.1.
-
-    Returns:
-        The process, its ZeroMQ URL and its web URL.
-
-    Raises:
-        ViewerError: the server exited or printed no URLs within ``timeout`` seconds.
-    """
-    log = tempfile.TemporaryFile()  # noqa: SIM115 - the URLs, and whatever follows; closed below
-    proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_CODE],
-        stdin=subprocess.DEVNULL,
-        stdout=log,
-        stderr=subprocess.DEVNULL,
-        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
-    )
-    try:
-        deadline = time.monotonic() + timeout
-        urls: dict[str, str] = {}
-        while time.monotonic() < deadline:
-            log.seek(0)
-            for line in log.read().decode("utf-8", "replace").splitlines():
-                key, sep, value = line.strip().partition("=")
-                if sep and key in ("zmq_url", "web_url"):
-                    urls[key] = value
-            if len(urls) == 2:
-                return proc, urls["zmq_url"], urls["web_url"]
-            if proc.poll() is not None:
-                raise ViewerError(f"the meshcat server exited with status {proc.returncode}")
-            time.sleep(0.02)
-        raise ViewerError(f"the meshcat server did not start within {timeout:g} s")
-    except BaseException:
-        _kill(proc)
-        raise
-    finally:
-        log.close()
-
-
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child
-    """In the child: ask Linux to SIGKILL it when the parent dies (``PR_SET_PDEATHSIG``)."""
-    import ctypes
-    import signal
-
-    with contextlib.suppress(Exception):
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
-
-
-def _kill(proc: subprocess.Popen[bytes] | None) -> None:
-    """Kill a process and reap it (no zombie left)."""
-    if proc is None:
-        return
-    if proc.poll() is None:
-        with contextlib.suppress(ProcessLookupError):
-            proc.kill()
-    with contextlib.suppress(subprocess.TimeoutExpired):
-        proc.wait(timeout=10.0)
-
-
 # ---------------------------------------------------------------------------------- the view
 class HandView:
     """A meshcat scene of a grasp in a sequence of configurations, on its own server.
@@ -277,11 +198,11 @@ class HandView:
         # before there is a server to kill.
         scene = _prepare_scene(grasp, self.qs, reachable, max_frames)
         self.center: FloatArray = scene.center
-        self.server_proc, zmq_url, self.url = _start_server()
+        self.server_proc, zmq_url, self.url = start_server()
         atexit.register(self.close)
         try:
-            self.vis = _connect(zmq_url, self.url, self.server_proc)
-            with _timeouts_as_viewer_errors():
+            self.vis = connect(zmq_url, self.url, self.server_proc)
+            with timeouts_as_viewer_errors():
                 _populate_scene(self, scene, top=top, bottom=bottom, fps=fps, point_size=point_size)
         except BaseException:
             self.close()
@@ -294,7 +215,7 @@ class HandView:
             with contextlib.suppress(Exception):
                 self.vis.window.zmq_socket.close(linger=0)
         proc, self.server_proc = self.server_proc, None
-        _kill(proc)
+        kill(proc)
         with contextlib.suppress(Exception):
             atexit.unregister(self.close)
 
@@ -319,21 +240,8 @@ class HandView:
         """The scene as a self-contained HTML page (meshcat's viewer inlined; no network)."""
         if self.closed:
             raise ViewerError("the view is closed")
-        with _timeouts_as_viewer_errors():
+        with timeouts_as_viewer_errors():
             return str(self.vis.static_html())
-
-
-@contextlib.contextmanager
-def _timeouts_as_viewer_errors() -> Iterator[None]:
-    """Turn a ZeroMQ time-out (a server that stopped answering) into :class:`ViewerError`."""
-    import zmq
-
-    try:
-        yield
-    except zmq.Again:
-        raise ViewerError(
-            f"the meshcat server did not answer within {SERVER_TIMEOUT:g} s"
-        ) from None
 
 
 def _check_configurations(grasp: Grasp, qs: Sequence[ArrayLike] | ArrayLike) -> FloatArray:
@@ -370,34 +278,6 @@ def _background_colors(
     if len(rgb) != 3 or not all(0.0 <= c <= 1.0 for c in rgb):
         raise InvalidArgumentError(f"background {background!r}: an RGB triple in [0, 1]")
     return rgb, list(rgb)
-
-
-def _connect(zmq_url: str, web_url: str, proc: subprocess.Popen[bytes]) -> Any:
-    """A ``meshcat.Visualizer`` on our server, whose socket times out instead of blocking.
-
-    meshcat's own ``ViewerWindow`` constructor prints the URL and waits without a timeout; the
-    window is assembled here instead (same attributes: ``zmq_url``, ``web_url``,
-    ``zmq_socket``, ``server_proc``).
-    """
-    import zmq
-
-    with warnings.catch_warnings():  # meshcat imports pyzmq's deprecated zmq.eventloop.ioloop
-        warnings.simplefilter("ignore", DeprecationWarning)
-        import meshcat
-        from meshcat.visualizer import ViewerWindow
-
-    window = ViewerWindow.__new__(ViewerWindow)
-    window.server_proc = proc
-    window.zmq_url = zmq_url
-    window.web_url = web_url
-    socket = ViewerWindow.context.socket(zmq.REQ)
-    ms = int(SERVER_TIMEOUT * 1000)
-    socket.setsockopt(zmq.RCVTIMEO, ms)
-    socket.setsockopt(zmq.SNDTIMEO, ms)
-    socket.setsockopt(zmq.LINGER, 0)
-    socket.connect(zmq_url)
-    window.zmq_socket = socket
-    return meshcat.Visualizer(window=window)
 
 
 # ---------------------------------------------------------------------------------- the scene
