@@ -1,12 +1,18 @@
-"""A batch of configurations gives, row by row, what each configuration gives alone."""
+"""A batch of configurations gives, row by row, what each configuration gives alone.
+
+Over bundled hands, and over every registered contact, joint and tendon plugin (built in or
+installed through entry points; ``tests/plugin_cases.py``).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from conftest import planar_grasp
+from plugin_cases import contact_cases, contact_grasp, joint_grasp, tendon_grasp
 
 import underact
+from underact import registry
 from underact.grasp import Grasp
 
 
@@ -25,22 +31,19 @@ def _batch(g: Grasp, rng: np.random.Generator, n: int = 4) -> np.ndarray:
     return np.array([g.integrate(q0, 0.02 * rng.standard_normal(g.nv)) for _ in range(n)])
 
 
-@pytest.mark.parametrize(
-    ("hand", "contact"),
-    [("ihy-pinch", "rolling"), ("test-pinch", "no-slide"), ("ihy-via-tendon", "rolling")],
-)
-def test_batch_rows_equal_single_states(hand: str, contact: str, rng: np.random.Generator) -> None:
-    g = _grasp(hand, contact)
+def check_batch_rows(g: Grasp, rng: np.random.Generator) -> None:
+    """Every assembly of a batch state, row by row, against the configuration alone."""
     assert g.batched
     qs = _batch(g, rng)
     lam = rng.standard_normal((len(qs), g.n_contact_rows))
     mu = rng.standard_normal((len(qs), len(g.tendons)))
     batch = g.state(qs)
     assert batch.shape == (len(qs),)
+    starts = np.cumsum([0] + [c.rows for c in g.contacts])
 
     def evaluate(state, lam_k, mu_k):  # type: ignore[no-untyped-def]
         forces = [
-            c.force_components(state, lam_k[..., 3 * i : 3 * i + 3])
+            c.force_components(state, lam_k[..., starts[i] : starts[i + 1]])
             for i, c in enumerate(g.contacts)
         ]
         return [
@@ -60,8 +63,53 @@ def test_batch_rows_equal_single_states(hand: str, contact: str, rng: np.random.
     for k, q in enumerate(qs):
         alone = evaluate(g.state(q), lam[k], mu[k])
         for a, b in zip(together, alone, strict=True):
-            assert a[k].shape == b.shape
-            np.testing.assert_allclose(a[k], b, rtol=1e-12, atol=1e-14)
+            got = np.broadcast_to(a, (len(qs), *np.shape(b)))[k] if np.ndim(a) < 1 else a[k]
+            assert np.shape(got) == np.shape(b)
+            np.testing.assert_allclose(got, b, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    ("hand", "contact"),
+    [("ihy-pinch", "rolling"), ("test-pinch", "no-slide"), ("ihy-via-tendon", "rolling")],
+)
+def test_batch_rows_equal_single_states(hand: str, contact: str, rng: np.random.Generator) -> None:
+    check_batch_rows(_grasp(hand, contact), rng)
+
+
+def _assembled(g: Grasp) -> Grasp:
+    g.assemble()
+    return g
+
+
+@pytest.mark.parametrize(("contact", "pad_shape"), contact_cases())
+def test_every_batched_contact_plugin(
+    contact: str, pad_shape: str, rng: np.random.Generator
+) -> None:
+    """A batched contact gives a batch row by row what it gives alone; a grasp with a contact
+    that is not batched says so (the map then solves it node by node)."""
+    g = _assembled(contact_grasp(contact, pad_shape))
+    if not registry.contacts.get(contact).batched:
+        assert not g.batched
+        return
+    check_batch_rows(g, rng)
+
+
+@pytest.mark.parametrize("model", registry.joints.names())
+def test_every_batched_joint_plugin(model: str, rng: np.random.Generator) -> None:
+    g = _assembled(joint_grasp(model))
+    if not registry.joints.get(model).batched:
+        assert not g.batched
+        return
+    check_batch_rows(g, rng)
+
+
+@pytest.mark.parametrize("route", registry.tendons.names())
+def test_every_batched_tendon_plugin(route: str, rng: np.random.Generator) -> None:
+    g = _assembled(tendon_grasp(route))
+    if not registry.tendons.get(route).batched:
+        assert not g.batched
+        return
+    check_batch_rows(g, rng)
 
 
 def test_batch_integrate_and_difference_by_rows(rng: np.random.Generator) -> None:
@@ -141,7 +189,8 @@ def test_tilted_curved_pad_curvature_against_finite_differences(rng: np.random.G
         t0 = np.array(c.curve.t0) + np.array([0.0, 0.0, 0.3])
         t0 /= np.linalg.norm(t0)
         assert not c._normal_leaves_plane
-        assert type(c)(replace(c.pad, tangent=tuple(t0)), c.obj)._normal_leaves_plane
+        tilted = type(c)(replace(c.pad, tangent=tuple(t0)), c.obj, g.hand, c.coords.start)
+        assert tilted._normal_leaves_plane
         c.curve.t0 = t0
         c._normal_leaves_plane = True  # as the contact sets it for such a pad
     g.assemble()

@@ -23,11 +23,11 @@ def contact_material_velocities(grasp: Grasp, q: np.ndarray, dq: np.ndarray):  #
     state = grasp.state(q, order=1)
     out = []
     for c in grasp.contacts:
-        s = c._s(state)
+        s = c.contact_parameter(state)
         r_pad = c.curve.point(s)
         p = state.point(c.pad_frame, r_pad)
-        oMo = state.data.oMf[c.object_frame]
-        r_obj = oMo.rotation.T @ (p - oMo.translation)
+        rot_o = state.rotation(c.object_frame)
+        r_obj = rot_o.T @ (p - state.position(c.object_frame))
         v_pad = state.point_jacobian(c.pad_frame, r_pad) @ dq
         v_obj = state.point_jacobian(c.object_frame, r_obj) @ dq
         out.append((v_pad, v_obj))
@@ -60,7 +60,7 @@ def test_rolling_arc_lengths_are_equal(pad_shape: str, rng: np.random.Generator)
     for _ in range(5):
         dq = null @ rng.standard_normal(null.shape[1])
         for c in grasp.contacts:
-            ds = dq[c.param_index]
+            ds = dq[c.coords.start]
             _, jg, _, _, jpsi, _ = c._angles(state)
             dbeta = (jg - jpsi) @ dq  # change of the contact point's angle on the object
             assert abs(ds) == pytest.approx(R * abs(dbeta), rel=1e-9, abs=1e-15)

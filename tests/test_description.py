@@ -26,7 +26,7 @@ from underact.description import (
 )
 from underact.description.schema import update_doc
 from underact.errors import HandDescriptionError
-from underact.plugins.joints.base import JointModel
+from underact.plugins.joints.base import JointPlugin
 from underact.registry import Param
 
 DATA = Path(__file__).parent / "data" / "description"
@@ -223,7 +223,7 @@ def test_unit_suffixes_are_converted_to_si(tmp_path: Path) -> None:
 
 
 def test_element_tags_of_joint_plugins_come_from_the_registry(tmp_path: Path) -> None:
-    class Torsion(JointModel):
+    class Torsion(JointPlugin):
         """A test joint model with its own element."""
 
         name = "test_torsion"

@@ -54,8 +54,9 @@ def test_locked_tendon_centre_of_a_two_pin_finger_matches_the_four_bar_formula()
     p = (r2·o1 − r1·o2)/(r2 − r1) (the hands' model card derives it)."""
     grasp = pinch("ihy-pinch-simple")
     ig = initial_grasp(grasp)
-    state = grasp.state(ig.touch_q)
     hand = grasp.hand
+    links = [hand.frame_id(f"f1_{link}") for link in ("proximal", "distal")]
+    state = grasp.state(ig.touch_q, frames=links)
     o1 = state.position(hand.frame_id("f1_proximal"))[:2]
     o2 = state.position(hand.frame_id("f1_distal"))[:2]
     r1, r2 = 0.009, 0.00425

@@ -3,7 +3,8 @@
 The test writes a tiny distribution (a module and its ``.dist-info`` with ``entry_points.txt``)
 into a temporary folder, puts it on ``sys.path``, and checks that underact finds the new contact
 by name, that the CLI-level machinery (``Grasp``, mobility) uses it, and that it passes the same
-derivative checks as the built-ins.
+derivative and batch checks as the built-ins. The plugin is the example of ``docs/plugins.md``:
+it uses only the public helpers documented there.
 """
 
 from __future__ import annotations
@@ -16,14 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import planar_grasp
-from test_derivatives import fd_jacobian, perturbed
+from test_batch import check_batch_rows
+from test_derivatives import check_contact_curvature, check_contact_jacobian
 
 from underact import registry
 from underact.analysis.mobility import mobility
 
 PLUGIN = '''
 """A frictionless sliding contact: the disc stays on the pad but may slide along it."""
-import numpy as np
+from underact.plugins.contacts.base import contract
 from underact.plugins.contacts.planar import PlanarDiscContact
 
 
@@ -31,17 +33,17 @@ class PlanarSliding(PlanarDiscContact):
     name = "sliding"
     rows = 2
     dof_removed = 1
-    n_params = 1
+    n_coords = 1
     row_labels = ("x", "y")
 
     def residual(self, state):
-        return self._position_rows(state)[0]
+        return self.position_rows(state).value
 
     def jacobian(self, state):
-        return self._position_rows(state)[1]
+        return self.position_rows(state).jacobian
 
     def curvature(self, state, lam):
-        return self._contract(lam, self._position_rows(state, second=True)[2])
+        return contract(lam, self.position_rows(state, second=True).hessian)
 '''
 
 
@@ -77,10 +79,9 @@ def test_entry_point_contact_is_found_and_used(third_party: None, rng: np.random
     count = mobility(grasp, closure.q)
     assert count.grubler == 4 + 3 - 2 * 1 - 2
     assert count.instantaneous == count.grubler  # pin joints: no internal modes; s eliminated
-    q = perturbed(grasp, rng)
-    jac = grasp.contact_jacobian(grasp.state(q))
-    fd = fd_jacobian(grasp, lambda x: grasp.contact_residual(grasp.state(x, order=1)), q)
-    np.testing.assert_allclose(jac, fd, atol=1e-7)
+    check_contact_jacobian(grasp, rng)
+    check_contact_curvature(grasp, rng)
+    check_batch_rows(grasp, rng)
 
 
 def test_plugin_is_gone_without_its_distribution() -> None:

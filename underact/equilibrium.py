@@ -966,7 +966,7 @@ def _result(
         constraint_violation=float(np.max(np.abs(c), initial=0.0)),
         energy=problem.energy(q, state),
         problem=problem,
-        state=state.materialise(g.frames),
+        state=state,
     )
 
 

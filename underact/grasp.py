@@ -105,7 +105,9 @@ class Grasp:
                 f"--contact: {len(kinds)} contact types for {len(pad_names)} pads "
                 f"({', '.join(pad_names)}); give one type for all pads or one per pad"
             )
+        self.n_theta = hand.n_theta
         self.contacts = []
+        index = self.n_theta  # each contact's own coordinates follow the hand's
         for pad_name, kind in zip(pad_names, kinds, strict=True):
             cls = registry.contacts.get(kind)
             if cls.motion != hand.motion:
@@ -124,22 +126,17 @@ class Grasp:
                     f"--contact {kind}: pad {pad_name!r} is {pad.shape}; {kind} needs one of "
                     + ", ".join(cls.pad_shapes)
                 )
-            self.contacts.append(cls(pad, obj))
-        self.tendons = [registry.tendons.get(t.route)(t) for t in desc.tendons]
+            contact = cls(pad, obj, hand, index)
+            self.contacts.append(contact)
+            index += contact.n_coords
+        self.tendons = [registry.tendons.get(t.route)(t, hand) for t in desc.tendons]
 
         # --- coordinate layout -------------------------------------------------------
-        self.n_theta = hand.n_theta
-        index = self.n_theta
-        for contact in self.contacts:
-            contact.bind(hand, index)
-            index += contact.n_params
         self.n_params = index - self.n_theta
         self.object_q = slice(index, index + hand.object_nq)
         self.object_v = slice(index, index + hand.object_nv)
         self.nq = index + hand.object_nq
         self.nv = index + hand.object_nv
-        for tendon in self.tendons:
-            tendon.bind(hand)
         self.G = np.zeros((hand.pin_model.nv, self.nv))
         self.G[:, : self.n_theta] = hand.G_theta
         self.G[hand.object_v_indices, self.object_v] = np.eye(hand.object_nv)
@@ -147,12 +144,11 @@ class Grasp:
         self.n_contact_rows = sum(c.rows for c in self.contacts)
         self._limits: tuple[FloatArray, FloatArray] | None = None
         self._pin_data = hand.pin_model.createData()
-        # the frames the contacts and tendons read (fixed once they are bound), with supports
+        # the frames the contacts and tendons read (fixed when they are built), with supports
         frames = [f for c in self.contacts for f in c.frames()]
         frames += [f for t in self.tendons for f in t.frames()]
-        self._supports = {
-            f: frame_support(hand.pin_model, f, self.G) for f in dict.fromkeys(frames)
-        }
+        self._frames = list(dict.fromkeys(frames))
+        self._supports = {f: frame_support(hand.pin_model, f, self.G) for f in self._frames}
         if hand.motion == "spatial":
             self._lie = pin.Model()
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
@@ -164,7 +160,12 @@ class Grasp:
             for label, unit in zip(self.hand.theta_labels, self.hand.theta_units, strict=True)
         ]
         for contact in self.contacts:
-            out.extend(Coordinate(lab, "length", "contact") for lab in contact.param_labels())
+            out.extend(
+                Coordinate(lab, unit, "contact")
+                for lab, unit in zip(
+                    contact.coordinate_labels(), contact.coordinate_units(), strict=True
+                )
+            )
         if self.hand.motion == "planar":
             names = [("object.x", "length"), ("object.y", "length"), ("object.psi", "angle")]
         else:
@@ -191,9 +192,7 @@ class Grasp:
             hi = np.full(self.nv, np.inf)
             lo[: self.n_theta], hi[: self.n_theta] = self.hand.theta_limits()
             for c in self.contacts:
-                if c.n_params:
-                    sl = slice(c.param_index, c.param_index + c.n_params)
-                    lo[sl], hi[sl] = c.param_bounds()
+                lo[c.coords], hi[c.coords] = c.limits()
             self._limits = (lo, hi)
         return self._limits[0].copy(), self._limits[1].copy()
 
@@ -234,21 +233,29 @@ class Grasp:
             out[self.object_v] = pin.difference(self._lie, q0[self.object_q], q1[self.object_q])
         return out
 
-    def state(self, q: FloatArray, *, order: int = 2) -> KinematicState:
+    def state(self, q: FloatArray, *, order: int = 2, frames: Sequence[int] = ()) -> KinematicState:
         """Kinematics at ``q`` (``order=2`` includes second derivatives).
 
-        ``q`` of shape ``(B, nq)`` gives a batch state (see :mod:`underact.kinematics`), which
-        evaluates the frames the contacts and tendons declare.
+        ``q`` of shape ``(B, nq)`` gives a batch state (see :mod:`underact.kinematics`). The
+        state evaluates the frames the contacts and tendons declare (:attr:`frames`), and any
+        further Pinocchio ``frames`` asked for, when it is built and keeps them: it describes
+        ``q`` however many states are built after it. Any other frame raises ``KeyError``.
         """
         q = np.asarray(q)
+        evaluated = self._frames
+        if frames:
+            evaluated = list(dict.fromkeys([*self._frames, *frames]))
+            for f in evaluated:
+                if f not in self._supports:
+                    self._supports[f] = frame_support(self.hand.pin_model, f, self.G)
         return KinematicState(
             self.hand.pin_model,
             self._pin_data,
             self.to_pinocchio(q),
             self.G,
             q,
+            evaluated,
             order=order,
-            frames=self.frames if q.ndim > 1 else None,
             supports=self._supports,
         )
 
@@ -264,8 +271,8 @@ class Grasp:
     # ------------------------------------------------------------------ constraints
     @property
     def frames(self) -> list[int]:
-        """Pinocchio frames the contacts and tendons read."""
-        return list(self._supports)
+        """Pinocchio frames the contacts and tendons read (every state evaluates these)."""
+        return list(self._frames)
 
     # Every assembly below broadcasts over a batch state's leading axis.
     def contact_residual(self, state: KinematicState) -> FloatArray:
@@ -366,8 +373,7 @@ class Grasp:
             q[self.object_q.start : self.object_q.start + 3] = centre
         state = self.state(q, order=1)
         for c in self.contacts:
-            if c.n_params:
-                q[c.param_index : c.param_index + c.n_params] = c.initial_params(state)
+            q[c.coords] = c.initial_coordinates(state)
         return q
 
     def _object_start(self, q: FloatArray) -> FloatArray:

@@ -148,8 +148,7 @@ def initial_grasp(
     q = touch.q.copy()
     state = grasp.state(q, order=1)
     for c in grasp.contacts:
-        if c.n_params:
-            q[c.param_index : c.param_index + c.n_params] = c.initial_params(state)
+        q[c.coords] = c.initial_coordinates(state)
     grasp.set_references(q)
     touch_q = q.copy()
     result = touch

@@ -128,16 +128,21 @@ def _sym(t: FloatArray) -> FloatArray:
 class KinematicState:
     """Frames of the Pinocchio model at one configuration or a batch, in grasp coordinates.
 
+    The state evaluates every frame it is given when it is built and keeps copies of their
+    placements, Jacobians and (``order=2``) kinematic Hessians: it describes ``q`` for as long
+    as it lives, whatever is evaluated afterwards with the same Pinocchio data, and any other
+    frame raises ``KeyError``. One configuration is evaluated as a batch of one.
+
     Args:
         model: Pinocchio model.
-        data: A Pinocchio data of ``model`` (overwritten; for a batch it is left at the last
-            configuration).
+        data: A Pinocchio data of ``model``, used as scratch space while the state is built
+            (the state keeps no reference to it).
         q_pin: Pinocchio configuration ``(nq_pin,)``, or ``(B, nq_pin)`` for a batch.
         G: ``∂v_pin/∂q`` [shape ``(nv_pin, nv)``], constant.
         q: The grasp configuration itself, ``(nq,)`` or ``(B, nq)`` (contact plugins read
-            their parameters from it).
+            their own coordinates from it).
+        frames: The frames to evaluate (the state holds only these).
         order: 1 for Jacobians only, 2 for second derivatives too.
-        frames: For a batch, the frames to evaluate (a batch keeps only these).
         supports: :func:`frame_support` of frames, where known: their kinematic Hessians are
             then kept on the supporting joints only (the rest is zero).
     """
@@ -149,44 +154,32 @@ class KinematicState:
         q_pin: FloatArray,
         G: FloatArray,
         q: FloatArray,
+        frames: Sequence[int],
         *,
         order: int = 2,
-        frames: Sequence[int] | None = None,
         supports: Mapping[int, FrameSupport] | None = None,
     ) -> None:
         self.model = model
-        self.data = data
         self.q_pin = q_pin
         self.q = q
         self.G = G
-        self._GT = G.T
         self.nv = G.shape[1]
         self.order = order
         #: Leading batch shape: ``()`` for one configuration, ``(B,)`` for a batch.
         self.shape: tuple[int, ...] = tuple(np.shape(q_pin)[:-1])
-        self._jac: dict[int, FloatArray] = {}
-        self._hess: dict[int, FloatArray] = {}
-        # Pinocchio's Hessian buffer on the frame's support, (..., s, s, 6), with G's rows there
-        self._flat: dict[int, FloatArray] = {}
         self._supports = supports or {}
-        self._frozen = False  # materialised: Pinocchio's data may hold another configuration
-        self._rot: dict[int, FloatArray] = {}
-        self._trans: dict[int, FloatArray] = {}
+        self._hess: dict[int, FloatArray] = {}
         #: Per-state scratch space for plugins: results reused by residual, Jacobian and
         #: curvature at the same configuration (keys are the plugin's own).
         self.memo: dict[object, object] = {}
-        if self.shape:
-            if frames is None:
-                raise ValueError("a batch KinematicState needs the frames to evaluate")
-            self._evaluate_batch(list(dict.fromkeys(frames)))
-            return
-        pin.computeJointJacobians(model, data, q_pin)
-        pin.updateFramePlacements(model, data)
-        if order >= 2:
-            pin.computeJointKinematicHessians(model, data)
+        self._scratch = data  # reused by displaced(); the state reads nothing from it
+        self._evaluate(data, list(dict.fromkeys(frames)))
 
-    def _evaluate_batch(self, frames: list[int]) -> None:
-        model, data, q_pin = self.model, self.data, np.asarray(self.q_pin)
+    def _evaluate(self, data: pin.Data, frames: list[int]) -> None:
+        """Evaluate the frames at every configuration (one for a single state) and keep their
+        placements, Jacobians and Hessian buffers on their supports."""
+        model = self.model
+        q_pin = np.asarray(self.q_pin).reshape(-1, model.nq)
         n_batch, nvp = q_pin.shape[0], model.nv
         placement = np.empty((len(frames), n_batch, 4, 4))
         jac = np.empty((len(frames), n_batch, 6, nvp))
@@ -206,72 +199,87 @@ class KinematicState:
                     raw = pin.getFrameKinematicHessian(model, data, f, _LWA)
                     hess[i][k] = raw.reshape(nvp, nvp, 6)[block[i]]
         jac_q = jac @ self.G
-        trans, rot = placement[..., :3, 3], placement[..., :3, :3]
-        for i, f in enumerate(frames):
-            self._trans[f] = trans[i]
-            self._rot[f] = rot[i]
-            self._jac[f] = jac_q[i]
-            if second:
-                self._flat[f] = hess[i]
+        lead = self.shape
+        trans = np.ascontiguousarray(placement[..., :3, 3])
+        rot = np.ascontiguousarray(placement[..., :3, :3])
+        self._trans = {f: trans[i].reshape(*lead, 3) for i, f in enumerate(frames)}
+        self._rot = {f: rot[i].reshape(*lead, 3, 3) for i, f in enumerate(frames)}
+        self._jac = {f: jac_q[i].reshape(*lead, 6, self.nv) for i, f in enumerate(frames)}
+        # Pinocchio's Hessian buffer on the frame's support, (..., s, s, 6); order 2 only
+        self._flat = (
+            {f: h.reshape(*lead, *h.shape[1:]) for f, h in zip(frames, hess, strict=True)}
+            if second
+            else {}
+        )
 
-    def materialise(self, frames: Sequence[int]) -> KinematicState:
-        """Copy what the frames need out of the shared Pinocchio data, so that the state stays
-        valid after the data is used for other configurations (any other frame then raises);
-        returns the state itself. A batch state is materialised already."""
-        if not self.shape:
-            for f in frames:
-                self.position(f)
-                self.rotation(f)
-                self.jacobian(f)
-                if self.order >= 2:
-                    self._raw_hessian(f)
-            self._frozen = True
-        return self
+    def displaced(self, dv: FloatArray, *, order: int | None = None) -> KinematicState:
+        """A state of the same frames at ``q ⊕ dv`` (one configuration), for finite differences.
+
+        Pinocchio's configuration moves exactly, ``q_pin ⊕ G dv``, and every frame is read from
+        it; the grasp vector ``q`` moves in its leading ``nv`` entries as if they were
+        Euclidean — exact for the hand and contact coordinates a plugin reads from it, not for
+        a spatial object's quaternion (whose placement comes from ``q_pin``).
+        """
+        if self.shape:
+            raise ValueError("displaced() moves one configuration, not a batch")
+        q_pin = pin.integrate(self.model, self.q_pin, self.G @ dv)
+        q = np.array(self.q, dtype=float)
+        n = min(q.size, np.size(dv))
+        q[:n] += dv[:n]
+        return KinematicState(
+            self.model,
+            self._scratch,
+            q_pin,
+            self.G,
+            q,
+            self.frames,
+            order=self.order if order is None else order,
+            supports=self._supports,
+        )
+
+    @property
+    def frames(self) -> list[int]:
+        """The frames this state evaluated (the only ones it can answer for)."""
+        return list(self._jac)
 
     def _missing(self, frame_id: int) -> KeyError:
         return KeyError(
-            f"frame {frame_id} was not evaluated in this batch or kept state (evaluated: "
-            f"{sorted(self._jac)}); declare it in the plugin's frames()"
+            f"frame {frame_id} was not evaluated in this batch or kept state: a state holds "
+            f"only the frames its grasp's plugins declare (evaluated: {sorted(self._jac)}); "
+            "declare it in the plugin's frames(), or ask Grasp.state(q, frames=[...]) for it"
         )
+
+    def _second_order(self) -> None:
+        if self.order < 2:
+            raise RuntimeError(
+                "KinematicState was evaluated with order=1; second derivatives need 2"
+            )
 
     # ------------------------------------------------------------------ frames
     def position(self, frame_id: int) -> FloatArray:
         """World position of the frame origin [m], ``(..., 3)``."""
         trans = self._trans.get(frame_id)
         if trans is None:
-            if self.shape or self._frozen:
-                raise self._missing(frame_id)
-            trans = np.array(self.data.oMf[frame_id].translation)
-            self._trans[frame_id] = trans
+            raise self._missing(frame_id)
         return trans
 
     def rotation(self, frame_id: int) -> FloatArray:
         """World rotation of the frame, ``(..., 3, 3)``."""
         rot = self._rot.get(frame_id)
         if rot is None:
-            if self.shape or self._frozen:
-                raise self._missing(frame_id)
-            rot = np.array(self.data.oMf[frame_id].rotation)
-            self._rot[frame_id] = rot
+            raise self._missing(frame_id)
         return rot
 
     def jacobian(self, frame_id: int) -> FloatArray:
         """``(v; ω)`` Jacobian of the frame in world axes, shape ``(..., 6, nv)``."""
         jac = self._jac.get(frame_id)
         if jac is None:
-            if self.shape or self._frozen:
-                raise self._missing(frame_id)
-            raw = pin.getFrameJacobian(self.model, self.data, frame_id, _LWA)
-            jac = raw @ self.G
-            self._jac[frame_id] = jac
+            raise self._missing(frame_id)
         return jac
 
     def hessian(self, frame_id: int) -> FloatArray:
         """Raw ``∂J[:, a]/∂q_b`` of the frame, shape ``(..., 6, nv, nv)`` (not symmetrised)."""
-        if self.order < 2:
-            raise RuntimeError(
-                "KinematicState was evaluated with order=1; second derivatives need 2"
-            )
+        self._second_order()
         hess = self._hess.get(frame_id)
         if hess is None:
             raw = _from_buffer(self._raw_hessian(frame_id))
@@ -294,18 +302,10 @@ class KinematicState:
     def _raw_hessian(self, frame_id: int) -> FloatArray:
         """Pinocchio's kinematic Hessian buffer on the frame's support, as
         ``F[..., b, a, i] = ∂J[i, a]/∂v_b`` (``a``, ``b`` the support's velocity indices)."""
-        if self.order < 2:
-            raise RuntimeError(
-                "KinematicState was evaluated with order=1; second derivatives need 2"
-            )
+        self._second_order()
         flat = self._flat.get(frame_id)
         if flat is None:
-            if self.shape or self._frozen:
-                raise self._missing(frame_id)
-            raw = np.asarray(pin.getFrameKinematicHessian(self.model, self.data, frame_id, _LWA))
-            n = raw.shape[-1]
-            flat = np.array(np.reshape(raw, (n, n, 6))[self._support(frame_id).block])
-            self._flat[frame_id] = flat
+            raise self._missing(frame_id)
         return flat
 
     def weighted_hessian(self, frame_id: int, weight: FloatArray) -> FloatArray:

@@ -1,27 +1,34 @@
 """The contact-model extension point.
 
 A contact model joins one pad of the hand to the object. It contributes ``rows`` constraint
-rows ``ω(q) = 0`` (eq. 2, 19), their Jacobian ``Ω`` and the curvature term ``Σ_i λ_i ∇²ω_i`` of
-the pseudo-stiffness (eq. 7), and may add ``n_params`` coordinates of its own (the paper's
-``θ5``: where along the pad the contact is).
+rows ``ω(q) = 0``, their Jacobian ``Ω`` and the curvature term ``Σ_i λ_i ∇²ω_i`` of the
+pseudo-stiffness, and may add ``n_coords`` coordinates of its own (where along the pad the
+contact is). ``docs/plugins.md`` describes the interface; ``docs/derivations.md`` the
+conventions and derivatives.
 
 Sign convention, shared by every built-in contact: the residual is *object side minus finger
 side*, so the force the finger exerts on the object is ``−λ`` on the position rows (world
-axes). :meth:`ContactModel.split_force` turns ``λ`` into a normal force (> 0 pushes the object,
-< 0 would pull: not physical) and a shear force.
+axes). :meth:`ContactModel.force_components` resolves it into a normal force (> 0 pushes the
+object, < 0 would pull: not physical) and signed shear components; :meth:`ContactModel.split_force`
+packs them, with the moment the contact transmits, into a :class:`ContactForce`.
+
+The helpers below the classes (:func:`pad_point_derivatives`, :func:`pad_normal_derivatives`,
+:func:`angle_derivatives`, :func:`contract`, :func:`wrap_angle`) are public: contact plugins
+build their rows from them.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from underact.description.types import PadAnnotation
 from underact.objects import ObjectShape
+from underact.plugins.base import Plugin
 from underact.plugins.contacts.pad import PadCurve
 
 if TYPE_CHECKING:
@@ -37,28 +44,42 @@ class ContactForce:
 
     Attributes:
         normal: Normal force on the object [N]; positive pushes.
-        shear: Tangential force on the object [N], world axes (2 components in the plane,
-            3 in space).
-        moment: Moment the contact transmits about its normal (spatial) or about z (planar
-            welded contact) [N·m]; ``None`` for contacts that transmit none.
         tangential: Signed shear components [N] along the contact's tangent directions: the
             pad tangent ``t`` in the plane; ``t1`` (the pad tangent made orthogonal to the
             normal) and ``t2 = n × t1`` in space.
+        moment: Moment the contact transmits about its normal (spatial) or about z (planar
+            welded contact) [N·m]; ``None`` for contacts that transmit none.
     """
 
     normal: float
-    shear: FloatArray
-    moment: float | None = None
     tangential: tuple[float, ...] = ()
+    moment: float | None = None
 
     @property
     def shear_magnitude(self) -> float:
-        """``|λ_S|`` [N]."""
-        return float(np.linalg.norm(self.shear))
+        """``|λ_S|`` [N], the length of the tangential components."""
+        return float(np.linalg.norm(self.tangential))
 
 
-class ContactModel(ABC):
+class Derivatives(NamedTuple):
+    """A value with its first and (when asked for) second derivatives in the grasp
+    coordinates: ``value`` (..., k), ``jacobian`` (..., k, nv), ``hessian`` (..., k, nv, nv)
+    or ``None``."""
+
+    value: FloatArray
+    jacobian: FloatArray
+    hessian: FloatArray | None
+
+
+class ContactModel(Plugin):
     """Base class of contact models.
+
+    Args:
+        pad: The pad the contact is made on.
+        obj: The object's shape.
+        hand: The hand model (the pad's and the object's frames are looked up in it).
+        coordinate_index: Where the contact's own coordinates start in ``q`` and in the
+            tangent space (the grasp places them after the hand's).
 
     Class attributes:
         name: Registry name (the CLI's ``--contact`` value).
@@ -66,54 +87,55 @@ class ContactModel(ABC):
         rows: Number of constraint rows.
         dof_removed: DOF the contact removes in the Grübler count, its own coordinates
             eliminated (planar rolling: 2).
-        n_params: Coordinates the contact adds to ``q``.
+        n_coords: Coordinates the contact adds to ``q``.
         row_labels: One label per row.
         pad_shapes: Pad shapes the model accepts.
         batched: Whether :meth:`residual`, :meth:`jacobian`, :meth:`curvature` and
             :meth:`force_components` also accept a batch :class:`KinematicState` (arrays with a
             leading axis; see :mod:`underact.kinematics`). The map solves its frontier as one
             batch when every contact of the grasp is batched, node by node otherwise.
+
+    Attributes:
+        pad_frame / object_frame: Pinocchio frames of the pad's link and of the object.
+        coords: Slice of ``q`` (and of the tangent) holding the contact's own coordinates.
     """
 
     name: ClassVar[str]
     motion: ClassVar[str]
     rows: ClassVar[int]
     dof_removed: ClassVar[int]
-    n_params: ClassVar[int] = 0
+    n_coords: int = 0
     row_labels: ClassVar[tuple[str, ...]]
     pad_shapes: ClassVar[tuple[str, ...]] = ("flat", "cylinder", "sphere")
-    batched: ClassVar[bool] = False
 
-    def __init__(self, pad: PadAnnotation, obj: ObjectShape) -> None:
+    def __init__(
+        self, pad: PadAnnotation, obj: ObjectShape, hand: HandModel, coordinate_index: int
+    ) -> None:
         self.pad = pad
         self.obj = obj
         self.curve = PadCurve(pad)
-        self.pad_frame = -1
-        self.object_frame = -1
-        self.param_index = -1
-
-    def bind(self, model: HandModel, param_index: int) -> None:
-        """Look up the pad's and the object's frames; ``param_index`` is where the contact's
-        own coordinates start in ``q`` (and in the tangent space)."""
-        self.pad_frame = model.link_frame(self.pad.link)
-        self.object_frame = model.object_frame
-        self.param_index = param_index
+        self.pad_frame = hand.link_frame(pad.link)
+        self.object_frame = hand.object_frame
+        self.coords = slice(coordinate_index, coordinate_index + self.n_coords)
 
     def frames(self) -> list[int]:
-        """Pinocchio frames the contact reads (a batch state evaluates only these)."""
+        """Pinocchio frames the contact reads (default: the pad's and the object's)."""
         return [self.pad_frame, self.object_frame]
 
-    def param_labels(self) -> list[str]:
-        """Labels of the contact's own coordinates."""
-        return []
+    def coordinate_units(self) -> list[str]:
+        """Unit dimension of the contact's own coordinates (positions along the pad)."""
+        return ["length"] * self.n_coords
 
-    def param_bounds(self) -> tuple[FloatArray, FloatArray]:
-        """Bounds of the contact's own coordinates (the pad's extent)."""
-        return np.zeros(0), np.zeros(0)
-
-    def initial_params(self, state: KinematicState) -> FloatArray:
+    def initial_coordinates(self, state: KinematicState) -> FloatArray:
         """A first guess of the contact's own coordinates at ``state``."""
-        return np.zeros(0)
+        return np.zeros(self.n_coords)
+
+    def describe(self) -> str:
+        """One line: the model, its pad and its rows."""
+        return (
+            f"{self.name} contact on pad {self.pad.name!r} ({self.pad.shape}): "
+            f"{self.rows} rows ({', '.join(self.row_labels)})"
+        )
 
     @abstractmethod
     def set_reference(self, state: KinematicState) -> None:
@@ -135,40 +157,43 @@ class ContactModel(ABC):
         """``Σ_i λ_i ∇²ω_i``, shape ``(nv, nv)``, symmetric."""
 
     @abstractmethod
+    def force_components(self, state: KinematicState, lam: FloatArray) -> FloatArray:
+        """The force on the object as ``(normal, tangential...)`` [N], shape ``(1 + n_t,)``:
+        its normal part (> 0 pushes) and its signed components along the contact's tangent
+        directions (see :class:`ContactForce`)."""
+
+    def moment(self, state: KinematicState, lam: FloatArray) -> float | None:
+        """Moment the contact transmits [N·m] (about its normal, or about z in the plane);
+        ``None`` (the default) for a contact that transmits none."""
+        return None
+
     def split_force(self, state: KinematicState, lam: FloatArray) -> ContactForce:
-        """Normal and shear parts of the force this contact exerts on the object."""
+        """:meth:`force_components` and :meth:`moment` as a :class:`ContactForce`."""
+        f = np.asarray(self.force_components(state, lam), dtype=float)
+        return ContactForce(float(f[0]), tuple(float(x) for x in f[1:]), self.moment(state, lam))
 
     def reference(self) -> dict[str, object]:
         """The reference fixed by :meth:`set_reference`, for reports and saving."""
         return {}
-
-    def force_components(self, state: KinematicState, lam: FloatArray) -> FloatArray:
-        """``(normal, tangential...)`` of :meth:`split_force` as one vector [N]."""
-        f = self.split_force(state, lam)
-        return np.array([f.normal, *f.tangential])
 
     def force_jacobian(
         self, state: KinematicState, lam: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """``∂F/∂q`` (k × nv) and ``∂F/∂λ`` (k × rows) of :meth:`force_components`.
 
-        This default differentiates the closed-form split by central differences (step 1e-7);
-        contacts that can should override it with the exact derivative.
+        This default differentiates the components by central differences (step 1e-7, on
+        states :meth:`KinematicState.displaced` from ``state``); contacts that can should
+        override it with the exact derivative.
         """
-        from underact.kinematics import KinematicState as _State
-
         h = 1e-7
         base = self.force_components(state, lam)
         dq = np.zeros((base.size, state.nv))
         for i in range(state.nv):
-            cols = []
-            for sign in (1.0, -1.0):
-                e = np.zeros(state.nv)
-                e[i] = sign * h
-                q = _integrate_like(state, e)
-                st = _State(state.model, state.data, q[0], state.G, q[1], order=1)
-                cols.append(self.force_components(st, lam))
-            dq[:, i] = (cols[0] - cols[1]) / (2 * h)
+            e = np.zeros(state.nv)
+            e[i] = h
+            plus = self.force_components(state.displaced(e, order=1), lam)
+            minus = self.force_components(state.displaced(-e, order=1), lam)
+            dq[:, i] = (plus - minus) / (2 * h)
         dlam = np.zeros((base.size, lam.size))
         for i in range(lam.size):
             e = np.zeros(lam.size)
@@ -176,8 +201,6 @@ class ContactModel(ABC):
             dlam[:, i] = (
                 self.force_components(state, lam + e) - self.force_components(state, lam - e)
             ) / (2 * h)
-        # leave the shared Pinocchio data as the caller had it
-        _State(state.model, state.data, state.q_pin, state.G, state.q, order=1)
         return dq, dlam
 
     def gap(self, state: KinematicState) -> float:
@@ -186,44 +209,41 @@ class ContactModel(ABC):
         Measured from the pad point nearest the object's centre: along the pad normal for a
         surface pad, centre to point for a point pad. Used to find first contact.
         """
-        oMf = state.data.oMf[self.pad_frame]
+        rot, origin = state.rotation(self.pad_frame), state.position(self.pad_frame)
         centre = state.position(self.object_frame)
-        local = oMf.rotation.T @ (centre - oMf.translation)
-        s = self.curve.closest_parameter(local)
-        p = oMf.translation + oMf.rotation @ self.curve.point(s)
+        s = self.curve.closest_parameter(rot.T @ (centre - origin))
+        p = origin + rot @ self.curve.point(s)
         if self.pad.shape == "sphere" and self.pad.radius == 0.0:
             return float(np.linalg.norm(centre - p)) - self.obj.radius
-        n = oMf.rotation @ self.curve.normal(s)
+        n = rot @ self.curve.normal(s)
         return float((centre - p) @ n) - self.obj.radius
 
     def pad_point_world(self, state: KinematicState) -> FloatArray:
         """World position of the contact point on the pad [m]."""
-        return state.point(self.pad_frame, self.curve.point(self._s(state)))
+        return state.point(self.pad_frame, self.curve.point(self.contact_parameter(state)))
 
-    def _s(self, state: KinematicState) -> float | FloatArray:
-        """The contact parameter: a number, or ``(B,)`` for a batch."""
-        if self.n_params:
-            return np.asarray(state.q)[..., self.param_index]
+    def object_centre_on_pad(self, state: KinematicState) -> FloatArray:
+        """The object's centre in the pad link's frame [m]."""
+        rot, origin = state.rotation(self.pad_frame), state.position(self.pad_frame)
+        return np.asarray(rot.T @ (state.position(self.object_frame) - origin))
+
+    def contact_parameter(self, state: KinematicState) -> float | FloatArray:
+        """Where along the pad the contact is, ``s`` [m]: the contact's own coordinate when it
+        has one (a number, or ``(B,)`` for a batch), else its fixed reference ``s_ref``."""
+        if self.n_coords:
+            return np.asarray(state.q)[..., self.coords.start]
         return float(getattr(self, "s_ref", 0.0))
 
 
 # ---------------------------------------------------------------------- shared helpers
-def _integrate_like(state: KinematicState, dv: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``(q_pin ⊕ G dv, q ⊕ dv)`` without a Grasp: Pinocchio integrates its own part; the
-    grasp vector is moved in its Euclidean part only (enough for the force split, which reads
-    contact parameters from ``q`` and everything else from Pinocchio)."""
-    import pinocchio as pin
-
-    q_pin = pin.integrate(state.model, state.q_pin, state.G @ dv)
-    q = np.array(state.q, dtype=float)
-    n = min(q.size, dv.size)
-    q[:n] += dv[:n]
-    return q_pin, q
+def contract(lam: FloatArray, hess: FloatArray) -> FloatArray:
+    """``Σ_k λ_k ∇²ω_k``, symmetrised, for rows with Hessians ``hess`` (..., k, nv, nv) and
+    multipliers ``lam`` (..., k): the curvature term of rows whose Hessians are at hand."""
+    out = np.einsum("...k,...kab->...ab", lam, hess)
+    return np.asarray(0.5 * (out + out.swapaxes(-1, -2)))
 
 
-def angle_derivatives(
-    v: FloatArray, jac: FloatArray, hess: FloatArray | None
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+def angle_derivatives(v: FloatArray, jac: FloatArray, hess: FloatArray | None) -> Derivatives:
     """``φ = atan2(v_y, v_x)`` of a world vector with its gradient and Hessian.
 
     ``jac`` is ``∂v/∂q`` (..., 3, nv), ``hess`` the symmetric ``∂²v/∂q∂q`` (..., 3, nv, nv);
@@ -235,7 +255,7 @@ def angle_derivatives(
     num = x[..., None] * jy - y[..., None] * jx
     grad = num / r2[..., None]
     if hess is None:
-        return np.arctan2(y, x), grad, None
+        return Derivatives(np.arctan2(y, x), grad, None)
     x2, y2, r2_2 = x[..., None, None], y[..., None, None], r2[..., None, None]
     dnum = (
         jy[..., :, None] * jx[..., None, :]
@@ -245,7 +265,7 @@ def angle_derivatives(
     )
     dr2 = 2.0 * (x[..., None] * jx + y[..., None] * jy)
     h = dnum / r2_2 - num[..., :, None] * dr2[..., None, :] / (r2_2 * r2_2)
-    return np.arctan2(y, x), grad, 0.5 * (h + np.swapaxes(h, -1, -2))
+    return Derivatives(np.arctan2(y, x), grad, 0.5 * (h + np.swapaxes(h, -1, -2)))
 
 
 def wrap_angle(a: float | FloatArray) -> FloatArray:
@@ -261,9 +281,10 @@ def pad_point_derivatives(
     s_index: int | None,
     *,
     second: bool = True,
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """World pad point ``p(q, s)`` with ``∂p/∂(q, s)`` and, if ``second``, ``∂²p``
-    (``s_index``: the column of ``s``)."""
+) -> Derivatives:
+    """World pad point ``p(q, s)`` with ``∂p/∂(q, s)`` and, if ``second`` (and ``state`` is
+    of order 2), ``∂²p``; ``s_index`` is the column of ``s`` in the tangent (``None`` for a
+    contact whose ``s`` is fixed). ``s`` is a number or ``(B,)`` for a batch state."""
     return _on_pad(
         state,
         frame,
@@ -284,8 +305,9 @@ def pad_normal_derivatives(
     s_index: int | None,
     *,
     second: bool = True,
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """World pad normal ``n(q, s)`` with its first and (if ``second``) second derivatives."""
+) -> Derivatives:
+    """World pad normal ``n(q, s)`` with its first and (if ``second``) second derivatives,
+    as :func:`pad_point_derivatives`."""
     return _on_pad(
         state,
         frame,
@@ -308,7 +330,7 @@ def _on_pad(
     *,
     point: bool,
     second: bool,
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+) -> Derivatives:
     """A point (``point``) or vector ``local(s)`` of the pad frame, in the world, with its
     derivatives in ``q`` and in the pad parameter ``s``."""
     if point:
@@ -320,7 +342,7 @@ def _on_pad(
         hess = state.point_hessian(frame, local) if point else state.vector_hessian(frame, local)
     if s_index is not None:
         _add_parameter_column(state, frame, d1_local, d2_local, s_index, jac, hess)
-    return value, jac, hess
+    return Derivatives(value, jac, hess)
 
 
 def _add_parameter_column(

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from underact.plugins.contacts.base import FloatArray
 from underact.plugins.contacts.planar import PlanarDiscContact
 
@@ -24,14 +26,12 @@ class PlanarNoSlide(PlanarDiscContact):
     name = "no-slide"
     rows = 3
     dof_removed = 3
-    n_params = 0
+    n_coords = 0
     row_labels = ("x", "y", "angle")
 
     def set_reference(self, state: KinematicState) -> None:
         # The weld point is where the object's centre projects onto the pad.
-        oMf = state.data.oMf[self.pad_frame]
-        centre_local = oMf.rotation.T @ (state.position(self.object_frame) - oMf.translation)
-        self.s_ref = self.curve.closest_parameter(centre_local)
+        self.s_ref = self.curve.closest_parameter(self.object_centre_on_pad(state))
         super().set_reference(state)
 
     def residual(self, state: KinematicState) -> FloatArray:
@@ -43,7 +43,9 @@ class PlanarNoSlide(PlanarDiscContact):
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         return self._curvature3(state, lam, 1.0)
 
-    def _moment(self, state: KinematicState, lam: FloatArray, force: FloatArray) -> float | None:
+    def moment(self, state: KinematicState, lam: FloatArray) -> float:
+        """The moment about z the weld transmits [N·m]."""
+        force = -np.asarray(lam[:2])
         # Torque on the object about its centre from the angle row is +λ_ang; take away the
         # torque of the contact force applied at the contact point c − R n.
         n = state.vector(self.pad_frame, self.curve.normal(self.s_ref))[:2]

@@ -22,8 +22,8 @@ from underact.description.types import PadAnnotation
 from underact.kinematics import cross_matrix, matvec
 from underact.objects import ObjectShape
 from underact.plugins.contacts.base import (
-    ContactForce,
     ContactModel,
+    Derivatives,
     FloatArray,
     angle_derivatives,
     pad_normal_derivatives,
@@ -33,6 +33,7 @@ from underact.plugins.contacts.base import (
 
 if TYPE_CHECKING:
     from underact.kinematics import KinematicState
+    from underact.model import HandModel
 
 _EX = np.array([1.0, 0.0, 0.0])  # the object's x axis, whose angle is ψ
 
@@ -43,8 +44,10 @@ class PlanarDiscContact(ContactModel):
     motion = "planar"
     batched = True
 
-    def __init__(self, pad: PadAnnotation, obj: ObjectShape) -> None:
-        super().__init__(pad, obj)
+    def __init__(
+        self, pad: PadAnnotation, obj: ObjectShape, hand: HandModel, coordinate_index: int
+    ) -> None:
+        super().__init__(pad, obj, hand, coordinate_index)
         self.s_ref = 0.0
         self.gamma_ref = 0.0
         self.psi_ref = 0.0
@@ -59,7 +62,8 @@ class PlanarDiscContact(ContactModel):
         )
 
     def _s_index(self) -> int | None:
-        return self.param_index if self.n_params else None
+        """The tangent column of the contact parameter ``s`` (``None`` when it is fixed)."""
+        return self.coords.start if self.n_coords else None
 
     # The geometry of one state is computed once and shared by the residual, the Jacobian and
     # the curvature (and, for the object, by every contact of the grasp). The curvature needs
@@ -73,7 +77,7 @@ class PlanarDiscContact(ContactModel):
         key = (id(self), "pad", second)
         out = state.memo.get(key)
         if out is None:
-            s, index = self._s(state), self._s_index()
+            s, index = self.contact_parameter(state), self._s_index()
             out = (
                 pad_point_derivatives(state, self.pad_frame, self.curve, s, index, second=second),
                 pad_normal_derivatives(state, self.pad_frame, self.curve, s, index, second=second),
@@ -99,10 +103,9 @@ class PlanarDiscContact(ContactModel):
             state.memo[key] = out
         return out  # type: ignore[return-value]
 
-    def _position_rows(
-        self, state: KinematicState, second: bool = False
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """``c − p − R n`` (x, y) with its Jacobian and, if ``second``, its Hessian tensor."""
+    def position_rows(self, state: KinematicState, second: bool = False) -> Derivatives:
+        """The two position rows ``c − p − R n`` (x, y) with their Jacobian and, if
+        ``second``, their Hessian tensor ``(..., 2, nv, nv)`` (computed once per state)."""
         key = (id(self), "position", second)
         out = state.memo.get(key)
         if out is None:
@@ -114,9 +117,9 @@ class PlanarDiscContact(ContactModel):
             hess = None
             if hp is not None and hn is not None and hc is not None:
                 hess = (hc - hp - R * hn)[..., :2, :, :]
-            out = (value, jac, hess)
+            out = Derivatives(value, jac, hess)
             state.memo[key] = out
-        return out  # type: ignore[return-value]
+        return out
 
     def _angles(
         self, state: KinematicState, second: bool = False
@@ -147,7 +150,7 @@ class PlanarDiscContact(ContactModel):
         if state.order < 2:
             raise RuntimeError("curvature needs a KinematicState of order 2")
         lam = np.asarray(lam)
-        s, index = self._s(state), self._s_index()
+        s, index = self.contact_parameter(state), self._s_index()
         _, (n, jn, _) = self._pad_geometry(state)
         o = self._object_geometry(state)[3]
         w = np.zeros((*state.shape, 3))
@@ -179,7 +182,7 @@ class PlanarDiscContact(ContactModel):
         return 0.5 * (out + out.swapaxes(-1, -2))
 
     def set_reference(self, state: KinematicState) -> None:
-        s = float(self._s(state))
+        s = float(self.contact_parameter(state))
         gamma, _, _, psi, _, _ = self._angles(state)
         self.s_ref = s
         self.gamma_ref = float(gamma)
@@ -196,33 +199,25 @@ class PlanarDiscContact(ContactModel):
             "sigma": self.sigma,
         }
 
-    def initial_params(self, state: KinematicState) -> FloatArray:
-        if not self.n_params:
+    def initial_coordinates(self, state: KinematicState) -> FloatArray:
+        """The pad point nearest the object's centre (when the contact has ``s``)."""
+        if not self.n_coords:
             return np.zeros(0)
-        oMf = state.data.oMf[self.pad_frame]
-        centre_local = oMf.rotation.T @ (state.position(self.object_frame) - oMf.translation)
-        return np.array([self.curve.closest_parameter(centre_local)])
+        return np.array([self.curve.closest_parameter(self.object_centre_on_pad(state))])
 
-    def param_bounds(self) -> tuple[FloatArray, FloatArray]:
-        if not self.n_params:
+    def limits(self) -> tuple[FloatArray, FloatArray]:
+        """``s ∈ [0, length]``: the pad's extent."""
+        if not self.n_coords:
             return np.zeros(0), np.zeros(0)
         return np.array([0.0]), np.array([self.curve.length])
 
-    def param_labels(self) -> list[str]:
-        return [f"{self.pad.name}.s"] if self.n_params else []
-
-    def split_force(self, state: KinematicState, lam: FloatArray) -> ContactForce:
-        s = self._s(state)
-        n = state.vector(self.pad_frame, self.curve.normal(s))[:2]
-        t = state.vector(self.pad_frame, self.curve.tangent(s))[:2]
-        force = -np.asarray(lam[:2])
-        normal = float(force @ n)
-        along = float(force @ t)
-        return ContactForce(normal, along * t, self._moment(state, lam, force), (along,))
+    def coordinate_labels(self) -> list[str]:
+        """``PAD.s`` when the contact has its position along the pad as a coordinate."""
+        return [f"{self.pad.name}.s"] if self.n_coords else []
 
     def force_components(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         """``(N, S)`` [N]: ``N = −λ_xy·n``, ``S = −λ_xy·t`` (batched)."""
-        s = self._s(state)
+        s = self.contact_parameter(state)
         n = state.vector(self.pad_frame, self.curve.normal(s))[..., :2]
         t = state.vector(self.pad_frame, self.curve.tangent(s))[..., :2]
         force = -np.asarray(lam)[..., :2]
@@ -232,7 +227,7 @@ class PlanarDiscContact(ContactModel):
         self, state: KinematicState, lam: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """Exact ``∂(N, S)/∂q`` and ``∂(N, S)/∂λ``: ``N = −λ_xy·n``, ``S = −λ_xy·t``."""
-        s = self._s(state)
+        s = self.contact_parameter(state)
         _, (n, jn, _) = self._pad_geometry(state)  # first derivatives, shared with the rows
         t_local = self.curve.tangent(s)
         t = state.vector(self.pad_frame, t_local)
@@ -247,20 +242,12 @@ class PlanarDiscContact(ContactModel):
         dlam[1, :2] = -t[:2]
         return dq, dlam
 
-    def _moment(self, state: KinematicState, lam: FloatArray, force: FloatArray) -> float | None:
-        return None
-
-    @staticmethod
-    def _contract(lam: FloatArray, hess: FloatArray) -> FloatArray:
-        out = np.einsum("...k,...kab->...ab", lam, hess)
-        return 0.5 * (out + out.swapaxes(-1, -2))
-
     def _rows(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
         """ω and Ω: the two position rows and the contact's third row (:meth:`_third_row`)."""
         key = (id(self), "rows")
         out = state.memo.get(key)
         if out is None:
-            pos, jpos, _ = self._position_rows(state)
+            pos, jpos, _ = self.position_rows(state)
             value, grad, _ = self._third_row(state)
             out = (
                 np.concatenate([pos, np.asarray(value)[..., None]], axis=-1),

@@ -19,10 +19,11 @@ import numpy as np
 
 from underact.description.types import PadAnnotation
 from underact.objects import ObjectShape
-from underact.plugins.contacts.base import ContactForce, ContactModel, FloatArray
+from underact.plugins.contacts.base import ContactModel, FloatArray
 
 if TYPE_CHECKING:
     from underact.kinematics import KinematicState
+    from underact.model import HandModel
 
 
 class SpatialPoint(ContactModel):
@@ -34,15 +35,17 @@ class SpatialPoint(ContactModel):
     dof_removed = 3
     row_labels = ("x", "y", "z")
 
-    def __init__(self, pad: PadAnnotation, obj: ObjectShape) -> None:
-        super().__init__(pad, obj)
+    def __init__(
+        self, pad: PadAnnotation, obj: ObjectShape, hand: HandModel, coordinate_index: int
+    ) -> None:
+        super().__init__(pad, obj, hand, coordinate_index)
         self.finger_point = np.zeros(3)
         self.object_point = np.zeros(3)
 
     def set_reference(self, state: KinematicState) -> None:
-        oMf = state.data.oMf[self.pad_frame]
-        oMo = state.data.oMf[self.object_frame]
-        centre_local = oMf.rotation.T @ (oMo.translation - oMf.translation)
+        rot_f, origin_f = state.rotation(self.pad_frame), state.position(self.pad_frame)
+        rot_o, origin_o = state.rotation(self.object_frame), state.position(self.object_frame)
+        centre_local = rot_f.T @ (origin_o - origin_f)
         if self.pad.shape == "sphere" and self.pad.radius > 0.0:
             d = centre_local - self.curve.centre
             norm = float(np.linalg.norm(d))
@@ -50,10 +53,8 @@ class SpatialPoint(ContactModel):
             self.finger_point = self.curve.centre + self.pad.radius * d
         else:
             self.finger_point = self.curve.point(self.curve.closest_parameter(centre_local))
-        finger_world = oMf.translation + oMf.rotation @ self.finger_point
-        self.object_point = self.obj.project_to_surface(
-            oMo.rotation.T @ (finger_world - oMo.translation)
-        )
+        finger_world = origin_f + rot_f @ self.finger_point
+        self.object_point = self.obj.project_to_surface(rot_o.T @ (finger_world - origin_o))
 
     def reference(self) -> dict[str, object]:
         return {
@@ -82,14 +83,13 @@ class SpatialPoint(ContactModel):
         """Unit normal into the object at the contact, world axes."""
         return -state.vector(self.object_frame, self.obj.outward_normal(self.object_point))
 
-    def split_force(self, state: KinematicState, lam: FloatArray) -> ContactForce:
+    def force_components(self, state: KinematicState, lam: FloatArray) -> FloatArray:
+        """``(N, S1, S2)`` [N] of ``F = −λ``: along the inward normal ``n``, along ``t1`` (the
+        pad tangent made orthogonal to ``n``) and along ``t2 = n × t1``."""
         force = -np.asarray(lam[:3])
         n = self.inward_normal(state)
-        normal = float(force @ n)
         t = state.vector(self.pad_frame, self.curve.t0)
         t1 = t - (t @ n) * n
         t1 = t1 / np.linalg.norm(t1)
         t2 = np.cross(n, t1)
-        return ContactForce(
-            normal, force - normal * n, None, (float(force @ t1), float(force @ t2))
-        )
+        return np.array([force @ n, force @ t1, force @ t2])

@@ -27,19 +27,19 @@ class PlanarRolling(PlanarDiscContact):
     name = "rolling"
     rows = 3
     dof_removed = 2
-    n_params = 1
+    n_coords = 1
     row_labels = ("x", "y", "roll")
     pad_shapes = ("flat", "cylinder", "sphere")
 
     def _third_row(
         self, state: KinematicState, second: bool = False
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        s = self._s(state)
+        s = self.contact_parameter(state)
         angle, jac_a, hess_a = self._angle_row(state, second)
         k = self.sigma * self.obj.radius
         value = (s - self.s_ref) - k * angle
         jac = -k * jac_a
-        jac[..., self.param_index] += 1.0
+        jac[..., self.coords.start] += 1.0
         hess = None if hess_a is None else -k * hess_a
         return value, jac, hess
 

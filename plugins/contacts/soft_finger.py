@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from underact.plugins.contacts.base import ContactForce, FloatArray
+from underact.plugins.contacts.base import FloatArray
 from underact.plugins.contacts.point import SpatialPoint
 
 if TYPE_CHECKING:
@@ -75,6 +75,6 @@ class SpatialSoftFinger(SpatialPoint):
         assert hess is not None
         return super().curvature(state, lam) + lam[3] * hess
 
-    def split_force(self, state: KinematicState, lam: FloatArray) -> ContactForce:
-        base = super().split_force(state, lam)
-        return ContactForce(base.normal, base.shear, -float(lam[3]), base.tangential)
+    def moment(self, state: KinematicState, lam: FloatArray) -> float:
+        """The twisting moment about the normal [N·m], ``−λ_4``."""
+        return -float(lam[3])

@@ -1,14 +1,15 @@
-"""The joint-model extension point.
+"""The joint extension point.
 
-A joint model turns one movable URDF joint into
+A joint plugin turns one movable URDF joint into
 
-* ``n_coords`` hand coordinates ``θ_j`` (labels from :meth:`JointModel.coordinate_labels`),
+* ``n_coords`` hand coordinates ``θ_j`` (labels from :meth:`JointPlugin.coordinate_labels`),
 * ``n_sub`` Pinocchio sub-joints whose angles are a *linear* map of them, ``φ = B θ_j``
-  (:attr:`JointModel.coordinate_map`), placed by :meth:`JointModel.sub_joint_offsets`,
+  (:attr:`JointPlugin.coordinate_map`), placed by :meth:`JointPlugin.sub_joint_offsets`,
 * an elastic energy ``V_j(θ_j)`` with gradient and Hessian.
 
 The joint's total angle (what a pulley wraps and a direct actuator sets) is
-``1ᵀ B θ_j`` (:attr:`JointModel.angle_row`).
+``1ᵀ B θ_j`` (:attr:`JointPlugin.angle_row`). The vocabulary it shares with the other
+families is :class:`underact.plugins.base.Plugin`'s (``docs/plugins.md``).
 """
 
 from __future__ import annotations
@@ -19,18 +20,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from underact.description.types import UrdfJoint
+from underact.plugins.base import Plugin
 from underact.registry import Param
 
 FloatArray = NDArray[np.float64]
 
 
-class JointModel:
-    """Base class of joint models. The default is a rigid-link joint with no elasticity.
+class JointPlugin(Plugin):
+    """Base class of joint plugins. The default is a rigid-link joint with no elasticity.
+
+    Args:
+        joint: The URDF joint it realises.
+        params: Its annotation's parameters, parsed to SI by its :attr:`params` schema.
 
     Class attributes:
         name: Registry name.
         element: Short annotation element (``spring`` for ``<underact:spring>``), if any.
         params: Parameter schema of the annotation.
+        n_coords: Hand coordinates it contributes (1; a flexure sets its number of modes).
         nominal_dof: DOF this joint counts for in the Grübler count (a flexure counts as one
             bending DOF whatever its number of modes).
         joint_types: URDF joint types the model accepts.
@@ -45,6 +52,7 @@ class JointModel:
     nominal_dof: ClassVar[int] = 1
     joint_types: ClassVar[tuple[str, ...]] = ("revolute", "continuous", "prismatic")
     batched: ClassVar[bool] = False
+    n_coords: int = 1
 
     def __init__(self, joint: UrdfJoint, params: dict[str, Any] | None = None) -> None:
         self.joint = joint
@@ -61,11 +69,6 @@ class JointModel:
         return []
 
     # --- coordinates -------------------------------------------------------------------
-    @property
-    def n_coords(self) -> int:
-        """Number of hand coordinates this joint contributes."""
-        return 1
-
     def coordinate_labels(self) -> list[str]:
         """Labels of the coordinates, e.g. ``["proximal"]`` or ``["distal.mode1", ...]``."""
         return [self.joint.name]

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from underact.plugins.joints.base import JointModel
+from underact.plugins.joints.base import JointPlugin
 
 
-class PlainJoint(JointModel):
+class PlainJoint(JointPlugin):
     """A revolute, continuous or prismatic URDF joint with no spring (the default)."""
 
     name = "plain"

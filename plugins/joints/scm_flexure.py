@@ -30,7 +30,7 @@ import numpy as np
 from numpy.polynomial import legendre
 
 from underact.description.types import UrdfJoint
-from underact.plugins.joints.base import FloatArray, JointModel
+from underact.plugins.joints.base import FloatArray, JointPlugin
 from underact.registry import Param
 
 
@@ -52,7 +52,7 @@ def scm_stiffness(n_modes: int, bending_stiffness: float, length: float) -> Floa
     return (bending_stiffness / length) * np.diag(1.0 / (2.0 * np.arange(n_modes) + 1.0))
 
 
-class SCMFlexure(JointModel):
+class SCMFlexure(JointPlugin):
     """Flexure by the Smooth Curvature Model; counts as one nominal bending DOF.
 
     Annotation::
@@ -149,6 +149,7 @@ class SCMFlexure(JointModel):
         super().__init__(joint, params)
         self.length = float(self.values["length"])
         self.n_modes = int(self.values.get("modes", 3))
+        self.n_coords = self.n_modes
         self.n_segments = int(self.values.get("segments", 8))
         if "EI" in self.values:
             self.bending_stiffness = float(self.values["EI"])
@@ -158,10 +159,6 @@ class SCMFlexure(JointModel):
         self.direction = direction / np.linalg.norm(direction)
         self._B = scm_coordinate_map(self.n_modes, self.n_segments)
         self._K = scm_stiffness(self.n_modes, self.bending_stiffness, self.length)
-
-    @property
-    def n_coords(self) -> int:
-        return self.n_modes
 
     def coordinate_labels(self) -> list[str]:
         return [f"{self.joint.name}.mode{j + 1}" for j in range(self.n_modes)]

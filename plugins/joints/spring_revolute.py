@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from underact.plugins.joints.base import FloatArray, JointModel
+from underact.plugins.joints.base import FloatArray, JointPlugin
 from underact.registry import Param
 
 
-class SpringRevolute(JointModel):
+class SpringRevolute(JointPlugin):
     """Revolute (or continuous) joint with a torsional spring in parallel.
 
     Annotation: ``<underact:spring joint="J" stiffness="44mN*m/rad" rest="0"/>``.

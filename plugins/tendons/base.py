@@ -6,17 +6,22 @@ its gradient ``A(q) = ∂a/∂q`` (one row of the actuation Jacobian, eq. 3) and
 
 Sign convention: the multiplier ``μ`` of ``a(q) − α = 0`` is the tendon **tension** [N] when
 flexing shortens the tendon (``∂a/∂θ < 0``); ``μ > 0`` pulls.
+
+A route is finished when constructed (``Route(tendon, hand)``: it looks up its frames and
+coordinates then); it adds no coordinates of its own. The vocabulary it shares with the other
+families is :class:`underact.plugins.base.Plugin`'s (``docs/plugins.md``).
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from underact.description.types import TendonAnnotation
+from underact.plugins.base import Plugin
 from underact.registry import Param
 
 if TYPE_CHECKING:
@@ -26,8 +31,12 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 
-class TendonRoute(ABC):
+class TendonRoute(Plugin):
     """Base class of tendon routes.
+
+    Args:
+        tendon: The tendon's annotation.
+        hand: The hand model it is routed on (frames and coordinates are looked up in it).
 
     Class attributes:
         name: Registry name (the ``route`` attribute of ``<underact:tendon>``).
@@ -42,25 +51,18 @@ class TendonRoute(ABC):
     params: ClassVar[tuple[Param, ...]] = ()
     batched: ClassVar[bool] = False
 
-    def __init__(self, tendon: TendonAnnotation) -> None:
+    def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
         self.tendon = tendon
+        self.hand = hand
 
     @property
     def label(self) -> str:
         """The actuator's name."""
         return self.tendon.name
 
-    def unit(self, model: HandModel) -> str:
-        """Unit dimension of ``α`` for this tendon."""
+    def unit(self) -> str:
+        """Unit dimension of ``α`` for this tendon (``length``, or ``angle``)."""
         return "length"
-
-    @abstractmethod
-    def bind(self, model: HandModel) -> None:
-        """Look up frames and coordinate indices in ``model`` (called once)."""
-
-    def frames(self) -> list[int]:
-        """Pinocchio frames the route reads (a batch state evaluates only these)."""
-        return []
 
     @abstractmethod
     def length(self, state: KinematicState) -> float | FloatArray:
@@ -77,3 +79,7 @@ class TendonRoute(ABC):
     def joints(self) -> list[str]:
         """URDF joints the tendon crosses (for ``underact info``)."""
         return [p.joint for p in self.tendon.pulleys]
+
+    def describe(self) -> str:
+        """One line for ``underact info``: by default the route's parameters."""
+        return ", ".join(f"{k}={v}" for k, v in self.tendon.params.items())

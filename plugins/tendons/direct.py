@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from underact.description.types import TendonAnnotation
 from underact.errors import ModelError
 from underact.plugins.tendons.base import FloatArray, TendonRoute
 
@@ -25,16 +26,20 @@ class DirectDrive(TendonRoute):
     name = "direct"
     batched = True
 
-    def bind(self, model: HandModel) -> None:
-        if self.tendon.joint is None:
-            raise ModelError(f"direct actuator {self.tendon.name!r} names no joint")
-        joint = model.joint(self.tendon.joint)
+    def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
+        super().__init__(tendon, hand)
+        if tendon.joint is None:
+            raise ModelError(f"direct actuator {tendon.name!r} names no joint")
+        joint = hand.joint(tendon.joint)
         self._unit = "length" if joint.urdf.type == "prismatic" else "angle"
-        self._row = np.zeros(model.n_theta)
+        self._row = np.zeros(hand.n_theta)
         self._row[joint.coords] = joint.model.angle_row
 
-    def unit(self, model: HandModel) -> str:
+    def unit(self) -> str:
         return self._unit
+
+    def describe(self) -> str:
+        return f"drives {self.tendon.joint} directly"
 
     def joints(self) -> list[str]:
         return [self.tendon.joint] if self.tendon.joint else []

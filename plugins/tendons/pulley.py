@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from underact.description.types import TendonAnnotation
 from underact.plugins.tendons.base import FloatArray, TendonRoute
 
 if TYPE_CHECKING:
@@ -24,11 +25,15 @@ class PulleyRoute(TendonRoute):
     name = "pulley"
     batched = True
 
-    def bind(self, model: HandModel) -> None:
-        self._row = np.zeros(model.n_theta)
-        for pulley in self.tendon.pulleys:
-            joint = model.joint(pulley.joint)
+    def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
+        super().__init__(tendon, hand)
+        self._row = np.zeros(hand.n_theta)
+        for pulley in tendon.pulleys:
+            joint = hand.joint(pulley.joint)
             self._row[joint.coords] -= pulley.radius * joint.model.angle_row
+
+    def describe(self) -> str:
+        return ", ".join(f"{p.joint} r={p.radius * 1e3:.4g} mm" for p in self.tendon.pulleys)
 
     def _gradient(self, state: KinematicState) -> FloatArray:
         grad = np.zeros((*state.shape, state.nv))

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from underact.description.types import TendonAnnotation
 from underact.errors import ModelError
 from underact.plugins.tendons.base import FloatArray, TendonRoute
 
@@ -29,13 +30,17 @@ class ViaPointRoute(TendonRoute):
     name = "via_point"
     batched = True
 
-    def bind(self, model: HandModel) -> None:
-        if len(self.tendon.via_points) < 2:
-            raise ModelError(f"tendon {self.tendon.name!r}: a via-point route needs ≥ 2 points")
+    def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
+        super().__init__(tendon, hand)
+        if len(tendon.via_points) < 2:
+            raise ModelError(f"tendon {tendon.name!r}: a via-point route needs ≥ 2 points")
         self._points = [
-            (model.link_frame(v.link), np.asarray(v.xyz, dtype=float))
-            for v in self.tendon.via_points
+            (hand.link_frame(v.link), np.asarray(v.xyz, dtype=float)) for v in tendon.via_points
         ]
+
+    def describe(self) -> str:
+        points = self.tendon.via_points
+        return f"{len(points)} via points: " + " → ".join(v.link for v in points)
 
     def joints(self) -> list[str]:
         return []

@@ -105,7 +105,7 @@ def instant_centres(
     A = grasp.actuation_jacobian(state)
     out = []
     for k, c in enumerate(grasp.contacts):
-        s = c._s(state)
+        s = c.contact_parameter(state)
         idx = _finger_coordinates(grasp, state, c)
         rows = np.array([j for j in range(A.shape[0]) if np.any(A[j, idx] != 0.0)], dtype=int)
         Af = A[np.ix_(rows, idx)]

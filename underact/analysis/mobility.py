@@ -93,7 +93,7 @@ def mobility(
     rank = int(np.sum(sv > rtol * sv[0])) if sv.size and sv[0] > 0 else 0
     smallest = float(sv[-1]) if sv.size else 0.0
     extra_modes = grasp.hand.internal_coordinates()
-    params = [lab for c in grasp.contacts for lab in c.param_labels()]
+    params = [lab for c in grasp.contacts for lab in c.coordinate_labels()]
     return MobilityCount(
         grubler=g,
         hand_dof=hand_dof,

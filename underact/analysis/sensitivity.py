@@ -154,7 +154,7 @@ def analyse_sensitivity(eq: Equilibrium, stability: Stability | None = None) -> 
     pose_rows, pose_units = object_rows(eq)
     pose_map = _pose_map(eq, state)
     tendon_labels = tuple(t.label for t in g.tendons)
-    tendon_units = tuple("m" if t.unit(g.hand) == "length" else "rad" for t in g.tendons)
+    tendon_units = tuple("m" if t.unit() == "length" else "rad" for t in g.tendons)
     force_rows, force_units = _force_labels(eq)
     dforce = _force_rates(eq, state, dq, dy[:m_c])
 

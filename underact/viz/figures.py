@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from underact.errors import InvalidArgumentError, UnderactError
@@ -660,11 +661,13 @@ def _hand_drawing(grasp: Grasp, q: FloatArray, spatial: bool) -> dict[str, Any]:
     """World geometry [m] of the hand and object at ``q``: fingers, pads, contacts, object."""
     state = grasp.state(np.asarray(q, dtype=float), order=1)
     model = grasp.hand.pin_model
+    placements = model.createData()  # joint origins: not frames a state keeps
+    pin.forwardKinematics(model, placements, grasp.to_pinocchio(np.asarray(q, dtype=float)))
     fingers = []
     for contact in grasp.contacts:
         frame = contact.pad_frame
         joints = _chain(model, int(model.frames[frame].parentJoint))
-        points = [np.array(state.data.oMi[j].translation) for j in joints]
+        points = [np.array(placements.oMi[j].translation) for j in joints]
         # The pad link's frame origin is not drawn: on a flexure it is a virtual point
         # (the undeformed flexure's start), off the deformed chain.
         curve = contact.curve
