@@ -7,6 +7,7 @@ import json
 import sys
 from typing import Any
 
+from underact import registry
 from underact.errors import InvalidArgumentError
 
 
@@ -158,14 +159,7 @@ def _info_data(hand: Any) -> dict[str, Any]:
     lo, hi = hand.theta_limits()
     tendons = []
     for t in desc.tendons:
-        if t.route == "pulley":
-            detail = ", ".join(f"{p.joint} r={_mm(p.radius)}" for p in t.pulleys)
-        elif t.route == "via_point":
-            detail = f"{len(t.via_points)} via points: " + " → ".join(v.link for v in t.via_points)
-        elif t.route == "direct":
-            detail = f"drives {t.joint} directly"
-        else:
-            detail = ", ".join(f"{k}={v}" for k, v in t.params.items())
+        detail = registry.tendons.get(t.route)(t, hand).describe()
         tendons.append(
             {
                 "name": t.name,

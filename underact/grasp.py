@@ -1,4 +1,4 @@
-r"""Grasp: a hand, an object, contacts and tendons — the system of METHOD §1–§3.
+r"""Grasp: a hand, an object, contacts and tendons (``docs/derivations.md``, "Coordinates").
 
 Coordinates (labelled, in this order)::
 

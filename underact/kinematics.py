@@ -8,20 +8,28 @@ on frames and of vectors fixed on frames, all with respect to the **grasp tangen
 
 Conventions. Jacobians are LOCAL_WORLD_ALIGNED: rows ``(v; ω)`` in world axes, ``v`` of the
 frame origin. The raw kinematic Hessian is ``H[:, a, b] = ∂J[:, a]/∂q_b``. Pinocchio 4.1 returns
-it with a scrambled memory layout (PITFALLS.md); :func:`kinematic_hessian` reorders it and the
-test suite checks it against finite differences, so an upstream fix is caught.
+it in a column-major buffer read as row-major (``docs/derivations.md``, "Kinematic second
+derivatives"); :func:`kinematic_hessian` reorders it and the test suite checks it against finite
+differences, so an upstream fix is caught.
 
 Second derivatives of points and vectors are returned symmetrised,
 ``T[:, a, b] = ½(∂²x/∂q_a∂q_b + ∂²x/∂q_b∂q_a)``: on Euclidean coordinates that is the Hessian
 itself; on the spatial object's Lie-group coordinates it is the second derivative along the
 retraction ``q ⊕ δq``, which is what the pseudo-stiffness (eq. 7) needs.
 
+A state is evaluated when it is built: Pinocchio runs once per configuration and the state
+copies out the placements, Jacobians and (order 2) kinematic Hessians of the frames it is given
+— for a grasp, the frames its plugins declare. It therefore keeps describing its own
+configuration whatever is evaluated after it with the same Pinocchio data, and it refuses
+(``KeyError``) any frame it was not given. Measured on the ihy-pinch report path, this costs
+the same as reading the frames lazily from a shared data and less than a Pinocchio data per
+state (``createData``, about 50 µs).
+
 Batches. A state can hold ``B`` configurations at once (``q`` of shape ``(B, nq)``): every
 quantity then gains a leading axis (``(B, 6, nv)`` Jacobians, ``(B, 3)`` points, ...), and the
 methods broadcast over it, so code written with ``...`` indexing serves one configuration and a
-batch alike. A batch evaluates Pinocchio once per configuration and keeps only the frames it
-is asked for; the assembly above it is then vectorised over the batch (the map's frontier is
-solved this way, see :func:`underact.equilibrium.solve_equilibria`).
+batch alike; one configuration is evaluated as a batch of one. The assembly above the states is
+vectorised over the batch (the map's frontier is solved this way).
 """
 
 from __future__ import annotations
@@ -52,7 +60,8 @@ def kinematic_hessian(model: pin.Model, data: pin.Data, frame_id: int) -> FloatA
     """Frame kinematic Hessian ``H[:, a, b] = ∂J[:, a]/∂v_b``, LOCAL_WORLD_ALIGNED.
 
     Call after ``computeJointJacobians``, ``updateFramePlacements`` and
-    ``computeJointKinematicHessians``. Works around Pinocchio 4.1's layout (PITFALLS.md).
+    ``computeJointKinematicHessians``. Reorders Pinocchio 4.1's buffer
+    (``docs/derivations.md``).
     """
     raw = pin.getFrameKinematicHessian(model, data, frame_id, _LWA)
     return _hessian_layout(np.asarray(raw))
