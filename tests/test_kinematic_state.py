@@ -105,6 +105,20 @@ def test_a_state_refuses_a_frame_it_did_not_evaluate(rng: np.random.Generator) -
         state.position(missing)
 
 
+def test_extra_frames_are_evaluated_on_request(rng: np.random.Generator) -> None:
+    from underact.errors import InvalidArgumentError
+
+    g = planar_grasp()
+    q = _configurations(g, rng, 1)[0]
+    extra = next(f for f in range(g.hand.pin_model.nframes) if f not in g.frames)
+    state = g.state(q, frames=[extra])
+    for got, want in zip(_read(state, extra), _reference(g, q, extra), strict=True):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    assert g.frames == g.state(q).frames  # the grasp's own frames are unchanged
+    with pytest.raises(InvalidArgumentError, match="frames: 100000 is not a Pinocchio frame"):
+        g.state(q, frames=[100000])
+
+
 def test_a_displaced_state_moves_pinocchio_exactly(rng: np.random.Generator) -> None:
     g = spatial_grasp()
     q = _configurations(g, rng, 1)[0]

@@ -244,7 +244,15 @@ class Grasp:
         q = np.asarray(q)
         evaluated = self._frames
         if frames:
-            evaluated = list(dict.fromkeys([*self._frames, *frames]))
+            n_frames = self.hand.pin_model.nframes
+            bad = [f for f in frames if not (isinstance(f, int | np.integer) and 0 <= f < n_frames)]
+            if bad:
+                raise InvalidArgumentError(
+                    f"frames: {bad[0]!r} is not a Pinocchio frame id of hand "
+                    f"{self.hand.description.name!r}; ids run from 0 to {n_frames - 1} "
+                    "(HandModel.frame_id(name) gives one)"
+                )
+            evaluated = list(dict.fromkeys([*self._frames, *map(int, frames)]))
             for f in evaluated:
                 if f not in self._supports:
                     self._supports[f] = frame_support(self.hand.pin_model, f, self.G)
