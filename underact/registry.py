@@ -7,7 +7,9 @@ Each family is an entry-point group. Built-in plugins are registered in underact
     rolling = "underact.plugins.contacts.rolling:PlanarRolling"
 
 A registry maps a plugin name to its class, loading entry points on first use. Tests and
-applications may also call :meth:`Registry.register` directly.
+applications may also call :meth:`Registry.register` directly. Every plugin derives from
+:class:`underact.plugins.base.Plugin` (``docs/plugins.md``), and the derivative and batch tests
+iterate over these registries, so an installed plugin is checked like the built-ins.
 """
 
 from __future__ import annotations
@@ -16,10 +18,15 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from underact.errors import InvalidArgumentError, UnderactError, UnknownNameError
 from underact.units import SI_SYMBOL, parse_quantity
+
+if TYPE_CHECKING:
+    from underact.plugins.contacts.base import ContactModel
+    from underact.plugins.joints.base import JointPlugin
+    from underact.plugins.tendons.base import TendonRoute
 
 
 class PluginLoadError(UnderactError):
@@ -196,6 +203,9 @@ def parse_params(
     return values, problems
 
 
-contacts: Registry[Any] = Registry("contact")
-joints: Registry[Any] = Registry("joint")
-tendons: Registry[Any] = Registry("tendon")
+#: Contact models (base class :class:`~underact.plugins.contacts.base.ContactModel`).
+contacts: Registry[ContactModel] = Registry("contact")
+#: Joint plugins (base class :class:`~underact.plugins.joints.base.JointPlugin`).
+joints: Registry[JointPlugin] = Registry("joint")
+#: Tendon routes (base class :class:`~underact.plugins.tendons.base.TendonRoute`).
+tendons: Registry[TendonRoute] = Registry("tendon")
