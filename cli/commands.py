@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from underact import registry
 from underact.cli._common import (
     console,
     length,
@@ -125,14 +126,7 @@ def _info_data(hand: Any) -> dict[str, Any]:
     lo, hi = hand.theta_limits()
     tendons = []
     for t in desc.tendons:
-        if t.route == "pulley":
-            detail = ", ".join(f"{p.joint} r={mm(p.radius)}" for p in t.pulleys)
-        elif t.route == "via_point":
-            detail = f"{len(t.via_points)} via points: " + " → ".join(v.link for v in t.via_points)
-        elif t.route == "direct":
-            detail = f"drives {t.joint} directly"
-        else:
-            detail = ", ".join(f"{k}={v}" for k, v in t.params.items())
+        detail = registry.tendons.get(t.route)(t, hand).describe()
         tendons.append(
             {
                 "name": t.name,
