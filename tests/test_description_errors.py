@@ -991,13 +991,19 @@ def xacro_problems(tmp_path: Path, body: str) -> tuple[Path, str, tuple[Problem,
     return path, text, problems_of(path)
 
 
-def test_xacro_include_with_an_expression_is_refused(tmp_path: Path) -> None:
+def test_xacro_include_with_an_expression_is_checked_during_expansion(tmp_path: Path) -> None:
     path, text, (problem,) = xacro_problems(
         tmp_path, '<xacro:include filename="${folder}/finger.xacro"/>'
     )
     assert (problem.file, problem.line) == (str(path), line_of(text, "<xacro:include"))
-    assert problem.element == "<xacro:include>"
-    assert "is an expression that cannot be checked before expansion" in problem.message
+    assert "name 'folder' is not defined" in problem.message
+    path, text, (problem,) = xacro_problems(
+        tmp_path,
+        '<xacro:property name="folder" value=".."/>\n'
+        '<xacro:include filename="${folder}/finger.xacro"/>',
+    )
+    assert problem.file == str(path)
+    assert "outside the hand's folder" in problem.message
 
 
 def test_xacro_include_of_a_missing_file(tmp_path: Path) -> None:

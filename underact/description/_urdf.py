@@ -3,15 +3,26 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from lxml import etree
 from numpy.typing import NDArray
 
 from underact.description._problems import ProblemLog, unknown_name
-from underact.description._xml import elements, local_name, namespace_of
+from underact.description._xml import (
+    MAX_FILE_BYTES,
+    FileRefused,
+    elements,
+    local_name,
+    namespace_of,
+    read_limited,
+    regular_file_size,
+    safe_parser,
+)
 from underact.description.types import SourceLocation, UrdfJoint, Vector3
 
 FloatArray = NDArray[np.float64]
@@ -402,3 +413,112 @@ def planar_violations(tree: UrdfTree) -> list[str]:
         if abs(position[2]) > length_tolerance:
             reasons.append(f"joint {joint.name!r} is at z = {position[2]:.6g} m, not 0")
     return reasons
+
+
+#: URI schemes of mesh file names that Pinocchio resolves in the package folders.
+_PACKAGE_SCHEMES = ("package", "model")
+
+
+def check_mesh_files(
+    robot: etree._Element,
+    file: str,
+    log: ProblemLog,
+    *,
+    search_dirs: Sequence[Path],
+    trusted: Sequence[Path],
+    hand_path: Path,
+) -> None:
+    """Log every ``<mesh filename=...>`` that Pinocchio would read from where it may not.
+
+    The file name is resolved as Pinocchio resolves it: ``package://`` (and ``model://``) and
+    relative names in ``search_dirs`` in order (the first that exists), ``file://`` and absolute
+    names as they are. A mesh that exists must lie, symbolic links followed, inside one of
+    ``trusted`` (the hand's folder, the folders given as ``package_dirs``, example-robot-data's
+    share folder, the bundled hands) or inside the package folder ``<dir>/<pkg>`` that holds the
+    hand file and whose ``package.xml`` names ``pkg``; it must be a regular file of at most
+    :data:`~._xml.MAX_FILE_BYTES`. A mesh that does not exist is not a problem here (nothing
+    is read; :meth:`HandModel.geometry_model` says it is missing).
+    """
+    roots = [Path(os.path.realpath(t)) for t in trusted]
+    for element in robot.iter(etree.Element):
+        if namespace_of(element) is not None or local_name(element) != "mesh":
+            continue
+        name = element.get("filename")
+        if not name:
+            continue
+        found = _resolve_mesh(name, search_dirs)
+        if found is None:
+            continue
+        real = Path(os.path.realpath(found))
+        allowed = [*roots, *_own_package(name, found, hand_path)]
+        if not any(real.is_relative_to(root) for root in allowed):
+            log.at(
+                file,
+                element,
+                f"mesh {_quoted(name)} resolves to {real}, outside the hand's folder and the "
+                "package folders; allowed: files in "
+                + ", ".join(str(r) for r in roots)
+                + ", or in the ROS package (folder with a package.xml) holding the hand",
+            )
+            continue
+        try:
+            regular_file_size(real)
+        except FileRefused as refused:
+            limit = MAX_FILE_BYTES // 1024**2
+            log.at(
+                file,
+                element,
+                f"mesh {_quoted(name)} ({real}) is not read: {refused} (meshes must be regular "
+                f"files of at most {limit} MiB)",
+            )
+
+
+def _quoted(text: str) -> str:
+    return repr(text if len(text) <= 120 else text[:117] + "...")
+
+
+def _resolve_mesh(name: str, search_dirs: Sequence[Path]) -> str | None:
+    """The path Pinocchio would read for the mesh file name ``name``, ``None`` if none exists."""
+    scheme, separator, rest = name.partition("://")
+    if separator:
+        if scheme in _PACKAGE_SCHEMES:
+            return _first_existing(rest, search_dirs)
+        if scheme == "file":
+            return rest if os.path.exists(rest) else None
+        return None  # Pinocchio refuses other schemes without reading anything
+    if os.path.isabs(name):
+        return name if os.path.exists(name) else None
+    return _first_existing(name, search_dirs)
+
+
+def _first_existing(relative: str, search_dirs: Sequence[Path]) -> str | None:
+    ros = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    for directory in (*search_dirs, *ros):
+        candidate = f"{directory}/{relative}"
+        if os.path.exists(candidate):
+            return candidate
+    return None
+
+
+def _own_package(name: str, found: str, hand_path: Path) -> list[Path]:
+    """``[<dir>/<pkg>]`` if ``package://pkg/...`` was found in a ROS package holding the hand."""
+    scheme, _, rest = name.partition("://")
+    package = rest.split("/", 1)[0]
+    if scheme not in _PACKAGE_SCHEMES or not package or package in (".", ".."):
+        return []
+    suffix = rest
+    if not found.endswith(suffix):
+        return []
+    folder = Path(os.path.realpath(found[: len(found) - len(suffix)] + package))
+    hand = Path(os.path.realpath(hand_path))
+    if not hand.is_relative_to(folder):
+        return []
+    package_xml = folder / "package.xml"
+    try:
+        root = etree.fromstring(read_limited(package_xml), safe_parser())
+    except (FileRefused, etree.XMLSyntaxError):
+        return []
+    declared = root.find("name")
+    if declared is None or (declared.text or "").strip() != package:
+        return []
+    return [folder]

@@ -7,7 +7,9 @@ disclosure), and the parser itself never resolves entities, loads a DTD or uses 
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from pathlib import Path
 
 from lxml import etree
@@ -21,6 +23,10 @@ _NEWLINES = (b"\n", "\n".encode("utf-16-le"), "\n".encode("utf-16-be"))
 #: Element name used in problems about a whole document.
 DOCUMENT = "document"
 
+#: Largest hand, sidecar, xacro, ``package.xml`` or mesh file that is read [bytes] (64 MiB).
+MAX_FILE_BYTES = 64 * 1024 * 1024
+_CHUNK_BYTES = 1024 * 1024
+
 
 def safe_parser() -> etree.XMLParser:
     """An lxml parser that resolves no entity, loads no DTD and never touches the network."""
@@ -33,17 +39,97 @@ def safe_parser() -> etree.XMLParser:
     )
 
 
-def read_bytes(path: Path, file: str, log: ProblemLog) -> bytes | None:
-    """The bytes of ``path``, or ``None`` after logging why it cannot be read."""
-    if path.is_dir():
-        log.add(file, None, DOCUMENT, f"{path} is a folder, not a file")
-        return None
+class FileRefused(Exception):
+    """A file that is not read: missing, not a regular file, too large or unreadable.
+
+    ``str()`` is the reason, without the file's name (the caller names it).
+    """
+
+    def __init__(self, reason: str, *, missing: bool = False) -> None:
+        super().__init__(reason)
+        self.missing = missing
+
+
+def regular_file_size(path: Path | str) -> int:
+    """The size [bytes] of the regular file ``path`` (symbolic links followed), checked.
+
+    Raises:
+        FileRefused: ``path`` does not exist, is a folder, a FIFO, a device or a socket, or is
+            larger than :data:`MAX_FILE_BYTES`.
+    """
     try:
-        return path.read_bytes()
+        info = os.stat(path)
     except FileNotFoundError:
-        log.add(file, None, DOCUMENT, f"no such file: {path}")
+        raise FileRefused("no such file", missing=True) from None
     except OSError as exc:
-        log.add(file, None, DOCUMENT, f"cannot read {path}: {exc.strerror or exc}")
+        raise FileRefused(f"cannot read it: {exc.strerror or exc}") from None
+    _check_regular(info)
+    return info.st_size
+
+
+def _check_regular(info: os.stat_result) -> None:
+    if stat.S_ISDIR(info.st_mode):
+        raise FileRefused("it is a folder, not a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise FileRefused(
+            "it is not a regular file (a FIFO, a device or a socket); only regular files are read"
+        )
+    if info.st_size > MAX_FILE_BYTES:
+        raise FileRefused(_too_large(info.st_size))
+
+
+def _too_large(size: int | None) -> str:
+    shown = f"{size / 1024**2:.1f} MiB" if size is not None else "more than that"
+    return f"it is {shown}, over the {MAX_FILE_BYTES // 1024**2} MiB limit on files read"
+
+
+def read_limited(path: Path | str) -> bytes:
+    """The bytes of the regular file ``path``, read once, at most :data:`MAX_FILE_BYTES`.
+
+    The file is checked with ``stat`` before it is opened (a FIFO or a device is never opened),
+    opened non-blocking, checked again on the open descriptor, and read in chunks that stop
+    past the limit (a file that grows while it is read is refused too).
+
+    Raises:
+        FileRefused: why the file is not read.
+    """
+    regular_file_size(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    flags |= getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise FileRefused("no such file", missing=True) from None
+    except OSError as exc:
+        raise FileRefused(f"cannot read it: {exc.strerror or exc}") from None
+    try:
+        _check_regular(os.fstat(fd))  # the file may have been swapped since the stat
+        chunks: list[bytes] = []
+        total = 0
+        while True:
+            chunk = os.read(fd, _CHUNK_BYTES)
+            if not chunk:
+                break
+            total += len(chunk)
+            if total > MAX_FILE_BYTES:
+                raise FileRefused(_too_large(None))
+            chunks.append(chunk)
+    except OSError as exc:
+        raise FileRefused(f"cannot read it: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
+
+
+def read_bytes(path: Path, file: str, log: ProblemLog) -> bytes | None:
+    """The bytes of ``path`` (see :func:`read_limited`), or ``None`` after logging why not."""
+    try:
+        return read_limited(path)
+    except FileRefused as refused:
+        if refused.missing:
+            log.add(file, None, DOCUMENT, f"no such file: {path}")
+        else:
+            log.add(file, None, DOCUMENT, f"{path} is not read: {refused}")
     return None
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,7 +18,7 @@ from underact.description._annotations import (
     top_level_annotations,
 )
 from underact.description._problems import ProblemLog, allowed_list
-from underact.description._urdf import UrdfTree, planar_violations, read_urdf
+from underact.description._urdf import UrdfTree, check_mesh_files, planar_violations, read_urdf
 from underact.description._xacro import expand_xacro, is_xacro
 from underact.description._xml import elements, local_name, parse_document, read_bytes
 from underact.description.types import (
@@ -67,6 +68,14 @@ def load_hand(
     if urdf_xml is None or robot is None:
         log.fail()
     tree = read_urdf(robot, urdf_file, log)
+    check_mesh_files(
+        robot,
+        urdf_file,
+        log,
+        search_dirs=_package_dirs(given_dirs, path),
+        trusted=_trusted_mesh_folders(given_dirs, path),
+        hand_path=path,
+    )
     sidecar = Path(os.path.abspath(annotations)) if annotations is not None else None
     found = _choose_annotations(robot, tree, sidecar, log)
     annotated = found is not None
@@ -258,6 +267,13 @@ def _package_dirs(given: Sequence[Path], urdf_path: Path) -> tuple[Path, ...]:
         if directory not in ordered:
             ordered.append(directory)
     return tuple(ordered)
+
+
+def _trusted_mesh_folders(given: Sequence[Path], urdf_path: Path) -> tuple[Path, ...]:
+    """Where meshes may be read: the hand's folder, ``given``, example-robot-data, our hands."""
+    bundled = importlib.util.find_spec("underact.hands")
+    ours = [Path(bundled.origin).parent] if bundled is not None and bundled.origin else []
+    return (urdf_path.parent, *given, *_example_robot_data_share(), *ours)
 
 
 def _example_robot_data_share() -> list[Path]:
