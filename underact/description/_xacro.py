@@ -43,6 +43,7 @@ from underact.description._xml import (
 )
 
 _FIND = re.compile(r"\$\(\s*find\s+([^)\s]+)\s*\)")
+_ARG = re.compile(r"\$\(\s*arg\s")
 _DIRNAME = re.compile(r"\$\(\s*dirname\s*\)")
 _EXPRESSION = re.compile(r"\$[({]")
 _GLOB = re.compile(r"[*?\[]")
@@ -174,7 +175,9 @@ class _Checker:
             if isinstance(node.tag, str):
                 self._check_element(node, path, file, lines)
             elif evaluates_comments and isinstance(node, etree._Comment):
-                self._check_text(node.text or "", file, node.sourceline, node, lines)
+                owner = node.getparent()
+                if owner is not None:
+                    self._check_text(node.text or "", file, node.sourceline, owner, lines)
             if node.tail and node.getparent() is not None:
                 self._check_text(node.tail, file, node.sourceline, node.getparent(), lines)
         return len(self.log) == before
@@ -248,6 +251,8 @@ class _Checker:
 
         ``None`` if it cannot be resolved before expansion (then the expansion checks it).
         """
+        if "${" in spec or _ARG.search(spec):
+            return None  # computed: checked when the expansion includes it
         text = _DIRNAME.sub(lambda _: str(including.parent), spec)
         packages: dict[str, Path] = {}
         for name in _FIND.findall(text):

@@ -644,8 +644,13 @@ def _check_size(size: int) -> None:
         )
 
 
-def _size(value: object, depth: int = 0) -> int:
-    """Characters of a string, items (with their own sizes) of a container, 1 otherwise."""
+def _size(value: object, depth: int = 0, seen: dict[int, int] | None = None) -> int:
+    """Characters of a string, items (with their own sizes) of a container, 1 otherwise.
+
+    A container that holds the same object twice counts it twice (``str()`` would write it
+    twice), but its size is computed once (``seen``), so a value built by doubling is measured
+    in time proportional to its distinct parts.
+    """
     if isinstance(value, str):
         return len(value)
     if isinstance(value, bool | float | type(None)):
@@ -656,12 +661,17 @@ def _size(value: object, depth: int = 0) -> int:
     if isinstance(value, list | tuple | dict):
         if depth > MAX_NESTING:
             raise ExpressionError(f"a value nested more than {MAX_NESTING} levels deep")
+        seen = {} if seen is None else seen
+        known = seen.get(id(value))
+        if known is not None:
+            return known
         items = [*value.keys(), *value.values()] if isinstance(value, dict) else value
         total = 1
         for item in items:
-            total += _size(item, depth + 1)
+            total += _size(item, depth + 1, seen)
             if total > MAX_VALUE_SIZE:
                 _check_size(total)
+        seen[id(value)] = total
         return total
     raise ExpressionError(f"a value of type {type(value).__name__} is not plain data")
 
