@@ -589,6 +589,44 @@ def test_meshes_stay_in_trusted_folders(hand_dir: Path, tmp_path: Path, filename
     assert "outside the hand's folder" in problem.message or "is not read" in problem.message
 
 
+@pytest.mark.parametrize(
+    ("mesh", "content"),
+    [
+        (
+            "a.dae",
+            '<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema"><library_images>'
+            "<image><init_from>{outside}/secret.stl</init_from></image></library_images></COLLADA>",
+        ),
+        (
+            "b.dae",
+            "<COLLADA><library_images><image><init_from>../../outside/secret.stl"
+            "</init_from></image></library_images></COLLADA>",
+        ),
+        ("c.dae", '<!DOCTYPE c [<!ENTITY s SYSTEM "file://{outside}/secret.stl">]><COLLADA/>'),
+        ("d.obj", "mtllib /dev/zero\nv 0 0 0\n"),
+        ("e.obj", "v 0 0 0\nmtllib ok.mtl ../../outside/secret.stl\n"),
+    ],
+)
+def test_files_named_by_a_mesh_stay_in_trusted_folders(
+    hand_dir: Path, tmp_path: Path, mesh: str, content: str
+) -> None:
+    """The meshcat view embeds a Collada file's images; the mesh loader reads ``mtllib``."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "secret.stl").write_text(SECRET)
+    (hand_dir / "meshes").mkdir()
+    (hand_dir / "meshes" / "ok.mtl").write_text("newmtl a\n")
+    (hand_dir / "meshes" / mesh).write_text(content.format(outside=outside))
+    path = mesh_urdf(hand_dir, f"meshes/{mesh}")
+    (problem,) = refused(path)
+    assert (problem.file, problem.line) == (str(path), 4)
+    assert "outside the hand's folder" in problem.message or "entities" in problem.message
+    (hand_dir / "meshes" / mesh).write_text(
+        "v 0 0 0\nmtllib ok.mtl\n" if mesh.endswith("obj") else "<COLLADA/>"
+    )
+    assert load_hand(path).links == ("palm", "a")
+
+
 def test_meshes_inside_the_folder_or_missing_load(hand_dir: Path) -> None:
     (hand_dir / "meshes").mkdir()
     (hand_dir / "meshes" / "a.stl").write_text("solid a\nendsolid a\n")

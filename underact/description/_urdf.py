@@ -19,6 +19,7 @@ from underact.description._xml import (
     elements,
     local_name,
     namespace_of,
+    parse_document,
     read_limited,
     regular_file_size,
     safe_parser,
@@ -449,28 +450,72 @@ def check_mesh_files(
         found = _resolve_mesh(name, search_dirs)
         if found is None:
             continue
-        real = Path(os.path.realpath(found))
         allowed = [*roots, *_own_package(name, found, hand_path)]
-        if not any(real.is_relative_to(root) for root in allowed):
-            log.at(
-                file,
-                element,
-                f"mesh {_quoted(name)} resolves to {real}, outside the hand's folder and the "
-                "package folders; allowed: files in "
-                + ", ".join(str(r) for r in roots)
-                + ", or in the ROS package (folder with a package.xml) holding the hand",
-            )
-            continue
-        try:
-            regular_file_size(real)
-        except FileRefused as refused:
-            limit = MAX_FILE_BYTES // 1024**2
-            log.at(
-                file,
-                element,
-                f"mesh {_quoted(name)} ({real}) is not read: {refused} (meshes must be regular "
-                f"files of at most {limit} MiB)",
-            )
+        reason = _unsafe_file(Path(os.path.realpath(found)), allowed, roots)
+        if reason is None:
+            reason = _unsafe_references(Path(os.path.realpath(found)), allowed, roots)
+        if reason is not None:
+            log.at(file, element, f"mesh {_quoted(name)} {reason}")
+
+
+def _unsafe_file(real: Path, allowed: Sequence[Path], roots: Sequence[Path]) -> str | None:
+    """Why the file ``real`` (links resolved) may not be read, ``None`` if it may."""
+    if not any(real.is_relative_to(root) for root in allowed):
+        return (
+            f"resolves to {real}, outside the hand's folder and the package folders; allowed: "
+            "files in "
+            + ", ".join(str(r) for r in roots)
+            + ", or in the ROS package (folder with a package.xml) holding the hand"
+        )
+    try:
+        regular_file_size(real)
+    except FileRefused as refused:
+        if refused.missing:
+            return None  # nothing is read; the geometry model says it is missing
+        return (
+            f"({real}) is not read: {refused} (meshes must be regular files of at most "
+            f"{MAX_FILE_BYTES // 1024**2} MiB)"
+        )
+    return None
+
+
+def _unsafe_references(mesh: Path, allowed: Sequence[Path], roots: Sequence[Path]) -> str | None:
+    """Why a file that the mesh ``mesh`` names may not be read, ``None`` if all may.
+
+    A Collada file's ``<init_from>`` images (which the meshcat view reads and embeds) and a
+    Wavefront file's ``mtllib`` material files (which the mesh loader reads) are checked as the
+    mesh itself is; a Collada file declaring XML entities is refused.
+    """
+    suffix = mesh.suffix.lower()
+    if suffix not in (".dae", ".obj"):
+        return None
+    try:
+        data = read_limited(mesh)
+    except FileRefused as refused:
+        return f"({mesh}) is not read: {refused}"
+    references: list[str] = []
+    if suffix == ".obj":
+        for line in data.splitlines():
+            words = line.split()
+            if words[:1] == [b"mtllib"]:
+                references += [w.decode("utf-8", errors="replace") for w in words[1:]]
+    else:
+        scratch = ProblemLog()
+        root = parse_document(data, str(mesh), scratch)
+        if root is None:
+            return f"({mesh}) is refused: {scratch.problems[0].message}"
+        references = [
+            (e.text or "").strip()
+            for e in root.iter(etree.Element)
+            if local_name(e) == "init_from" and (e.text or "").strip()
+        ]
+    for reference in references:
+        target = reference.removeprefix("file://")
+        path = Path(target) if os.path.isabs(target) else mesh.parent / target
+        reason = _unsafe_file(Path(os.path.realpath(path)), allowed, roots)
+        if reason is not None:
+            return f"names the file {_quoted(reference)}, which {reason}"
+    return None
 
 
 def _quoted(text: str) -> str:
