@@ -198,6 +198,36 @@ def test_indirect_expressions_are_refused(hand_dir: Path, body: str) -> None:
     assert any(p.line is not None for p in problems)
 
 
+@pytest.mark.parametrize(
+    "body",
+    [
+        '<link name="${[c for c in ().__class__.__base__.__subclasses__()]}"/>',
+        "<link name=\"${xacro.load_yaml('{secret}')}\"/>",
+        '<link name="$(env UNDERACT_TEST_SECRET)"/>',
+        '<link name="$(eval 1)"/>',
+        '<xacro:element xacro:name="xacro:include" filename="{secret}"/>',
+        '<xacro:include filename="{secret}"/>',
+        '<link name="${2 ** 100000}"/>',
+    ],
+)
+def test_the_expansion_alone_holds_without_the_checks_before_it(
+    hand_dir: Path, secret: Path, tmp_path: Path, body: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each guard is there twice: with the checks of the files as written switched off, the
+    expansion still refuses (and names the file and line)."""
+    from underact.description import _xacro
+
+    monkeypatch.setattr(_xacro._Checker, "_check_text", lambda *args: None)
+    monkeypatch.setattr(_xacro._Checker, "_check_element", lambda *args: None)
+    path = write_hand(hand_dir, body.replace("{secret}", str(secret)))
+    (problem,) = refused(path)
+    assert (problem.file, problem.line) == (str(path), 4)
+    assert any(
+        words in problem.message
+        for words in ("refused", "not allowed", "outside the hand's folder", "over the limit")
+    )
+
+
 def test_python_eval_is_never_called(monkeypatch: pytest.MonkeyPatch) -> None:
     """Expanding every bundled xacro calls neither ``eval`` nor ``exec``, and ``compile`` only
     to build syntax trees (``ast.parse``)."""

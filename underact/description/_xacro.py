@@ -60,13 +60,18 @@ _REFUSED_EXTENSIONS = {
     "anon": "it makes random names",
 }
 #: Most XML nodes an expansion may visit (all of xacrodoc's passes together).
-MAX_NODES = 200_000
+MAX_NODES = 100_000
 #: Most macro calls in one expansion.
-MAX_MACRO_CALLS = 10_000
+MAX_MACRO_CALLS = 2_000
 #: Deepest nesting of macro calls (a macro calling itself without end stops here).
 MAX_MACRO_DEPTH = 40
+#: Longest text (an attribute value, a text node) with ``$`` in it that is evaluated
+#: [characters]; xacro's lexer takes time quadratic in it.
+MAX_TEXT_CHARS = 100_000
+#: Deepest nesting of includes (a file that includes itself stops here).
+MAX_INCLUDE_DEPTH = 32
 #: Most ``${...}`` evaluations in one expansion.
-MAX_EVALUATIONS = 200_000
+MAX_EVALUATIONS = 100_000
 #: Most characters that evaluation may produce in one expansion.
 MAX_EVALUATED_CHARS = 64 * 1024 * 1024
 
@@ -215,6 +220,9 @@ class _Checker:
     ) -> None:
         """Check every ``${...}`` and ``$(...)`` in ``text`` (tokenised as xacro does)."""
         if "$" not in text:
+            return
+        if len(text) > MAX_TEXT_CHARS:
+            self.log.add(file, line, render_element(element), _too_long(len(text)))
             return
         try:
             tokens = _tokens(text, self.lexer_class)
@@ -373,6 +381,13 @@ def _extension_refusal(content: str) -> str | None:
     return None
 
 
+def _too_long(length: int) -> str:
+    return (
+        f"a text with '$' in it is {length} characters long, over the limit of "
+        f"{MAX_TEXT_CHARS} that is evaluated"
+    )
+
+
 def _line_of(token: str, lines: list[str], start: int | None) -> int | None:
     """The line of ``token`` in the source, searching from ``start`` (the element's line)."""
     first = (start or 1) - 1
@@ -477,6 +492,7 @@ class _Expansion:
         self.evaluations = 0
         self.evaluated_chars = 0
         self.lines: dict[Path, list[str]] = {}
+        self.include_spec = ""
 
     def run(self, text: str, xacrodoc_class: Any) -> bytes | None:
         log = self.checker.log
@@ -490,6 +506,15 @@ class _Expansion:
             return None
         except _Refused as refused:
             log.add(refused.file, refused.line, DOCUMENT, refused.message)
+            return None
+        except RecursionError:
+            log.add(
+                self.file,
+                None,
+                DOCUMENT,
+                "xacro expansion failed: nested too deeply (properties defined through one "
+                "another, macros or includes, beyond Python's recursion limit)",
+            )
             return None
         except Exception as exc:  # xacro raises many kinds (XacroException, ValueError, ...)
             log.add(self.file, None, DOCUMENT, f"xacro expansion failed: {_one_line(exc)}")
@@ -540,6 +565,11 @@ class _Expansion:
         """xacro's ``eval_text``: text with its ``${...}`` and ``$(...)`` evaluated by us."""
         if not isinstance(text, str):
             return text
+        if "$" not in text:
+            self._count_chars(text, text)
+            return self._checked_name(text, text)
+        if len(text) > MAX_TEXT_CHARS:
+            raise self._refused(text[:80], _too_long(len(text)))
         try:
             tokens = _tokens(text, self.xacro.QuickLexer)
         except _XacroSyntax as exc:
@@ -567,6 +597,10 @@ class _Expansion:
                 )
             value = "".join(pieces)
         self._count_chars(text, value)
+        return self._checked_name(text, value)
+
+    def _checked_name(self, text: str, value: Any) -> Any:
+        """``value``; refused if it is a name built into the xacro namespace."""
         if isinstance(text, _BuiltName) and str(value).lstrip().startswith(_XACRO_PREFIX):
             raise self._refused(
                 text,
@@ -585,7 +619,9 @@ class _Expansion:
             )
 
     def _expression(self, token: str, symbols: Any) -> Any:
-        inner = str(self.eval_text(token[2:-1], symbols))
+        inner = token[2:-1]
+        if "$" in inner:  # ${$(arg x)}: the text of the expression is known only now
+            inner = str(self.eval_text(inner, symbols))
         self.evaluations += 1
         if self.evaluations > MAX_EVALUATIONS:
             raise self._refused(
@@ -647,6 +683,7 @@ class _Expansion:
 
     def get_include_files(self, filename_spec: str, symbols: Any) -> Iterator[str]:
         """xacro's ``get_include_files``: each file name checked before anything is listed."""
+        self.include_spec = str(filename_spec)  # for where a problem is
         spec = str(self.eval_text(filename_spec, symbols))
         absolute = self.xacro.abs_filename_spec(spec)
         if not _GLOB.search(absolute):
@@ -673,10 +710,21 @@ class _Expansion:
             return xml.dom.minidom.parseString(inp) if isinstance(inp, str | bytes) else inp
         assert filename is not None
         including = self.xacro.filestack[-2] if len(self.xacro.filestack) > 1 else self.file
+        if len(self.xacro.filestack) > MAX_INCLUDE_DEPTH:
+            raise _Refused(
+                including,
+                None,
+                f"includes nest more than {MAX_INCLUDE_DEPTH} deep at {expr.shown(filename)} "
+                "(a file that includes itself?); refused",
+            )
         path = Path(os.path.abspath(os.path.join(self.xacro.root_dir, filename)))
         resolved = path.resolve()
         if not self._inside(resolved):
-            raise _Refused(including, None, _outside(filename, resolved, self.checker.hand_folder))
+            raise self._refused(
+                self.include_spec,
+                _outside(filename, resolved, self.checker.hand_folder),
+                file=including,
+            )
         if resolved not in self.checker.sources:
             try:
                 os.stat(resolved)
