@@ -71,7 +71,7 @@ MAX_TEXT_CHARS = 100_000
 #: Deepest nesting of includes (a file that includes itself stops here).
 MAX_INCLUDE_DEPTH = 32
 #: Most ``${...}`` evaluations in one expansion.
-MAX_EVALUATIONS = 100_000
+MAX_EVALUATIONS = 50_000
 #: Most characters that evaluation may produce in one expansion.
 MAX_EVALUATED_CHARS = 64 * 1024 * 1024
 
@@ -154,6 +154,8 @@ class _Checker:
         self.lexer_class = lexer_class
         self.sources: dict[Path, bytes] = {}
         self.shown: dict[Path, str] = {}
+        self.expressions = 0
+        self.nodes = 0
 
     def check(self, path: Path, file: str) -> bool:
         """Read ``path`` (once) and check it and its literal includes; ``False`` on problems."""
@@ -173,6 +175,12 @@ class _Checker:
         self.shown[resolved] = file
         root = parse_document(data, file, self.log)
         if root is None:
+            return False
+        self.nodes += sum(1 for _ in root.iter())
+        if self.nodes > MAX_NODES:
+            self.log.add(
+                file, None, DOCUMENT, f"the files hold more than {MAX_NODES} XML nodes; refused"
+            )
             return False
         lines = data.decode("utf-8", errors="replace").splitlines()
         evaluates_comments = b"xacro:eval-comments" in data
@@ -230,6 +238,17 @@ class _Checker:
             self.log.add(file, line, render_element(element), f"{exc}")
             return
         for kind, token in tokens:
+            if kind == _EXPR:
+                self.expressions += 1
+                if self.expressions == MAX_EVALUATIONS + 1:
+                    self.log.add(
+                        file,
+                        _line_of(token, lines, line),
+                        render_element(element),
+                        f"the files hold more than {MAX_EVALUATIONS} expressions; refused",
+                    )
+                if self.expressions > MAX_EVALUATIONS:
+                    return
             reason = _static_refusal(kind, token, self.lexer_class)
             if reason is not None:
                 self.log.add(
@@ -346,10 +365,13 @@ def _static_refusal(kind: str, token: str, lexer_class: Any) -> str | None:
     if kind not in (_EXPR, _EXTENSION):
         return None
     inner = token[2:-1]
-    try:
-        inner_tokens = _tokens(inner, lexer_class)
-    except _XacroSyntax as exc:
-        return str(exc)
+    if "$" not in inner:
+        inner_tokens = [(_TEXT, inner)]
+    else:
+        try:
+            inner_tokens = _tokens(inner, lexer_class)
+        except _XacroSyntax as exc:
+            return str(exc)
     for inner_kind, inner_token in inner_tokens:
         reason = _static_refusal(inner_kind, inner_token, lexer_class)
         if reason is not None:
