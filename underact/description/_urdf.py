@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import os
+import re
+from html import unescape
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,8 +20,8 @@ from underact.description._xml import (
     FileRefused,
     elements,
     local_name,
+    entity_declaration_line,
     namespace_of,
-    parse_document,
     read_limited,
     regular_file_size,
     safe_parser,
@@ -416,6 +418,10 @@ def planar_violations(tree: UrdfTree) -> list[str]:
     return reasons
 
 
+#: The text of a Collada ``<init_from>`` (an image file the meshcat view reads).
+_INIT_FROM = re.compile(rb"<(?:\w+:)?init_from\b[^>]*>([^<]*)<")
+#: The file names of a Wavefront ``mtllib`` line (material files the mesh loader reads).
+_MTLLIB = re.compile(rb"mtllib[ \t]+([^\r\n]*)")
 #: URI schemes of mesh file names that Pinocchio resolves in the package folders.
 _PACKAGE_SCHEMES = ("package", "model")
 
@@ -441,6 +447,7 @@ def check_mesh_files(
     is read; :meth:`HandModel.geometry_model` says it is missing).
     """
     roots = [Path(os.path.realpath(t)) for t in trusted]
+    references_checked: dict[Path, str | None] = {}
     for element in robot.iter(etree.Element):
         if namespace_of(element) is not None or local_name(element) != "mesh":
             continue
@@ -450,10 +457,14 @@ def check_mesh_files(
         found = _resolve_mesh(name, search_dirs)
         if found is None:
             continue
-        allowed = [*roots, *_own_package(name, found, hand_path)]
-        reason = _unsafe_file(Path(os.path.realpath(found)), allowed, roots)
+        real = Path(os.path.realpath(found))
+        inside = any(real.is_relative_to(root) for root in roots)
+        allowed = roots if inside else [*roots, *_own_package(name, found, hand_path)]
+        reason = _unsafe_file(real, allowed, roots)
         if reason is None:
-            reason = _unsafe_references(Path(os.path.realpath(found)), allowed, roots)
+            if real not in references_checked:  # a mesh is often both visual and collision
+                references_checked[real] = _unsafe_references(real, allowed, roots)
+            reason = references_checked[real]
         if reason is not None:
             log.at(file, element, f"mesh {_quoted(name)} {reason}")
 
@@ -495,19 +506,16 @@ def _unsafe_references(mesh: Path, allowed: Sequence[Path], roots: Sequence[Path
         return f"({mesh}) is not read: {refused}"
     references: list[str] = []
     if suffix == ".obj":
-        for line in data.splitlines():
-            words = line.split()
-            if words[:1] == [b"mtllib"]:
-                references += [w.decode("utf-8", errors="replace") for w in words[1:]]
-    else:
-        scratch = ProblemLog()
-        root = parse_document(data, str(mesh), scratch)
-        if root is None:
-            return f"({mesh}) is refused: {scratch.problems[0].message}"
+        for names in _MTLLIB.findall(data):
+            references += [w.decode("utf-8", errors="replace") for w in names.split()]
+    else:  # found as a reader of Collada would: any <init_from> text, entities refused
+        line = entity_declaration_line(data)
+        if line is not None:
+            return f"({mesh}) declares XML entities (line {line}); entities are refused"
         references = [
-            (e.text or "").strip()
-            for e in root.iter(etree.Element)
-            if local_name(e) == "init_from" and (e.text or "").strip()
+            unescape(match.decode("utf-8", errors="replace").strip())
+            for match in _INIT_FROM.findall(data)
+            if match.strip()
         ]
     for reference in references:
         target = reference.removeprefix("file://")

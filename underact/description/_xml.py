@@ -28,13 +28,17 @@ MAX_FILE_BYTES = 64 * 1024 * 1024
 _CHUNK_BYTES = 1024 * 1024
 
 
-def safe_parser() -> etree.XMLParser:
-    """An lxml parser that resolves no entity, loads no DTD and never touches the network."""
+def safe_parser(*, huge_tree: bool = False) -> etree.XMLParser:
+    """An lxml parser that resolves no entity, loads no DTD and never touches the network.
+
+    ``huge_tree`` lifts libxml2's limits on text length and depth (for meshes, whose vertex
+    lists are long text; the file size is bounded before).
+    """
     return etree.XMLParser(
         resolve_entities=False,
         no_network=True,
         load_dtd=False,
-        huge_tree=False,
+        huge_tree=huge_tree,
         remove_comments=False,
     )
 
@@ -133,7 +137,7 @@ def read_bytes(path: Path, file: str, log: ProblemLog) -> bytes | None:
     return None
 
 
-def _entity_declaration_line(data: bytes) -> int | None:
+def entity_declaration_line(data: bytes) -> int | None:
     """1-based line of the first ``<!ENTITY`` in ``data``, or ``None`` if there is none."""
     for marker, newline in zip(_ENTITY_MARKERS, _NEWLINES, strict=True):
         index = data.find(marker)
@@ -142,13 +146,15 @@ def _entity_declaration_line(data: bytes) -> int | None:
     return None
 
 
-def parse_document(data: bytes, file: str, log: ProblemLog) -> etree._Element | None:
+def parse_document(
+    data: bytes, file: str, log: ProblemLog, *, huge_tree: bool = False
+) -> etree._Element | None:
     """Parse ``data`` into its root element, or log why not and return ``None``.
 
     Refused with one problem each: a DOCTYPE declaring entities (checked on the raw bytes, so
     nothing is expanded) and malformed XML (with lxml's line and message).
     """
-    entity_line = _entity_declaration_line(data)
+    entity_line = entity_declaration_line(data)
     if entity_line is not None:
         log.add(
             file,
@@ -159,7 +165,7 @@ def parse_document(data: bytes, file: str, log: ProblemLog) -> etree._Element | 
         )
         return None
     try:
-        root = etree.fromstring(data, safe_parser())
+        root = etree.fromstring(data, safe_parser(huge_tree=huge_tree))
     except etree.XMLSyntaxError as exc:
         log.add(file, exc.lineno, DOCUMENT, f"malformed XML: {_syntax_message(exc)}")
         return None
