@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 import os
 import re
-from html import unescape
 from collections.abc import Sequence
 from dataclasses import dataclass
+from html import unescape
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +19,8 @@ from underact.description._xml import (
     MAX_FILE_BYTES,
     FileRefused,
     elements,
-    local_name,
     entity_declaration_line,
+    local_name,
     namespace_of,
     read_limited,
     regular_file_size,
