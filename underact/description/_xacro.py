@@ -515,6 +515,7 @@ class _Expansion:
         self.evaluated_chars = 0
         self.lines: dict[Path, list[str]] = {}
         self.include_spec = ""
+        self.failed_in = str(path)
 
     def run(self, text: str, xacrodoc_class: Any) -> bytes | None:
         log = self.checker.log
@@ -539,7 +540,9 @@ class _Expansion:
             )
             return None
         except Exception as exc:  # xacro raises many kinds (XacroException, ValueError, ...)
-            log.add(self.file, None, DOCUMENT, f"xacro expansion failed: {_one_line(exc)}")
+            path = Path(self.failed_in).resolve()
+            file = self.checker.shown.get(path, self.file)
+            log.add(file, None, DOCUMENT, f"xacro expansion failed: {_one_line(exc)}")
             return None
         return result.encode("utf-8")
 
@@ -573,6 +576,9 @@ class _Expansion:
         xacro.init_stacks(str(self.path))
         try:
             yield
+        except Exception:
+            self.failed_in = self._current_file()  # before the stacks are put back
+            raise
         finally:  # xacro's state is module globals: leave it as it was
             for name, original in self.originals.items():
                 setattr(xacro, name, original)
