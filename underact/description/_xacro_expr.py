@@ -212,13 +212,27 @@ def parse_expression(text: str) -> ast.Expression:
 
 
 def _check_tree(tree: ast.Expression) -> None:
-    stack: list[tuple[ast.AST, int]] = [(tree, 0)]
-    while stack:
-        node, depth = stack.pop()
-        if depth > MAX_DEPTH:
-            raise ExpressionError(f"the expression is nested more than {MAX_DEPTH} levels deep")
+    """Refuse a tree outside the grammar, with the most telling reason: a name starting with
+    ``_``, else a kind of node outside the grammar, else the outermost node refused."""
+    nodes: list[ast.AST] = []
+    level: list[ast.AST] = [tree]
+    for _ in range(MAX_DEPTH + 1):
+        nodes += level
+        level = [child for node in level for child in ast.iter_child_nodes(node)]
+        if not level:
+            break
+    else:
+        raise ExpressionError(f"the expression is nested more than {MAX_DEPTH} levels deep")
+    for node in nodes:
+        if isinstance(node, ast.Name) and node.id.startswith("_"):
+            _check_name(node.id)
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_"):
+            _check_attribute(node)
+    for node in nodes:
+        if not isinstance(node, _ALLOWED_NODES):
+            raise ExpressionError(f"{_describe(node)} is not allowed; {_GRAMMAR_HINT}")
+    for node in nodes:
         _check_node(node)
-        stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
 
 
 def _check_node(node: ast.AST) -> None:
