@@ -353,6 +353,19 @@ def test_includes_stay_in_the_folder(hand_dir: Path, secret: Path, body: str) ->
     assert "outside the hand's folder" in messages or "xacro namespace" in messages
 
 
+@pytest.mark.parametrize(
+    "spec", ["{outside}/*", "${{'{outside}'}}/*.xacro", "{outside}/../outside/[s]ecret.xacro"]
+)
+def test_a_pattern_outside_is_refused_before_listing(
+    hand_dir: Path, secret: Path, spec: str
+) -> None:
+    """The names of files outside the folder are not shown (nor listed)."""
+    path = write_hand(hand_dir, f'<xacro:include filename="{spec.format(outside=secret.parent)}"/>')
+    (problem,) = refused(path)
+    assert "reaches outside the hand's folder" in problem.message
+    assert "secret.xacro" not in problem.message.replace("[s]ecret.xacro", "")
+
+
 def test_include_through_a_symlink_out_of_the_folder(hand_dir: Path, secret: Path) -> None:
     (hand_dir / "finger.xacro").symlink_to(secret)
     path = write_hand(hand_dir, '<xacro:include filename="finger.xacro"/>')

@@ -267,7 +267,13 @@ class _Checker:
         target = self._substitute(spec, including, element, file)
         if target is None:
             return
-        candidates = sorted(glob.glob(target)) if _GLOB.search(target) else [target]
+        if _GLOB.search(target):
+            if not self.allow_outside and _pattern_leaves(target, self.hand_folder):
+                self.log.at(file, element, _pattern_outside(spec, self.hand_folder))
+                return
+            candidates = sorted(glob.glob(target))
+        else:
+            candidates = [target]
         for candidate in candidates:
             self._check_target(Path(candidate), spec, element, file, optional)
 
@@ -318,6 +324,23 @@ def _local_name_of(key: str) -> str:
 def _is_xacro(element: etree._Element) -> bool:
     namespace = etree.QName(element).namespace or ""
     return element.prefix == "xacro" or "xacro" in namespace
+
+
+def _pattern_leaves(pattern: str, folder: Path) -> bool:
+    """Whether the glob ``pattern`` (absolute) may match outside ``folder``, judged before any
+    folder is listed: its part before the first wildcard must resolve inside, and no ``..``
+    may follow."""
+    parts = Path(pattern).parts
+    magic = next(i for i, part in enumerate(parts) if _GLOB.search(part))
+    prefix = Path(*parts[:magic]).resolve()
+    return ".." in parts[magic:] or not prefix.is_relative_to(folder)
+
+
+def _pattern_outside(spec: str, folder: Path) -> str:
+    return (
+        f"include pattern {expr.shown(spec)} reaches outside the hand's folder {folder}; "
+        f"keep included files in the hand's folder, {_ALLOW_HINT}"
+    )
 
 
 def _outside(spec: str, resolved: Path, folder: Path) -> str:
@@ -717,14 +740,10 @@ class _Expansion:
         if not _GLOB.search(absolute):
             yield absolute
             return
-        parts = Path(absolute).parts
-        magic = next(i for i, p in enumerate(parts) if _GLOB.search(p))
-        prefix = Path(*parts[:magic]).resolve()
-        if ".." in parts[magic:] or not self._inside(prefix):
+        if not self.checker.allow_outside and _pattern_leaves(absolute, self.checker.hand_folder):
             raise self._refused(
                 filename_spec,
-                f"include pattern {expr.shown(spec)} looks outside the hand's folder "
-                f"{self.checker.hand_folder}; {_ALLOW_HINT}",
+                _pattern_outside(spec, self.checker.hand_folder),
                 file=self._current_file(),
             )
         yield from sorted(glob.glob(absolute))
