@@ -278,6 +278,8 @@ def test_python_eval_is_never_called(monkeypatch: pytest.MonkeyPatch) -> None:
         ("$(anon name)", "random"),
         ("$(exec ls)", "unknown command"),
         ("$(find)", "takes 1 argument"),
+        ("$(find ../../etc)", "not a package name"),
+        ("$(find /etc)", "not a package name"),
         ("$(arg a b)", "takes 1 argument"),
         ("$(dirname x)", "takes 0 arguments"),
     ],

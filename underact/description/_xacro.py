@@ -43,6 +43,7 @@ from underact.description._xml import (
 )
 
 _FIND = re.compile(r"\$\(\s*find\s+([^)\s]+)\s*\)")
+_PACKAGE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 _ARG = re.compile(r"\$\(\s*arg\s")
 _DIRNAME = re.compile(r"\$\(\s*dirname\s*\)")
 _EXPRESSION = re.compile(r"\$[({]")
@@ -423,7 +424,14 @@ def _extension_refusal(content: str) -> str | None:
     wanted = {"arg": 1, "find": 1, "dirname": 0}[command]
     if len(parts) - 1 != wanted:
         return f"$({command}) takes {wanted} argument{'s' if wanted != 1 else ''}"
+    if command == "find" and not is_package_name(parts[1]):
+        return f"{parts[1]!r} is not a package name (letters, digits, '_', '-', '.')"
     return None
+
+
+def is_package_name(name: str) -> bool:
+    """Whether ``name`` can name a package (so that no path is made of it)."""
+    return _PACKAGE_NAME.fullmatch(name) is not None and ".." not in name
 
 
 def _too_long(length: int) -> str:
@@ -467,6 +475,8 @@ def find_package(package: str, start: Path, package_dirs: Sequence[Path]) -> Pat
     In each of ``package_dirs``, both ``<dir>/package.xml`` and ``<dir>/<package>/package.xml``
     are tried.
     """
+    if not is_package_name(package):
+        return None
     folder = start.resolve()
     for candidate in (folder, *folder.parents):
         if _package_name(candidate / "package.xml") == package:
