@@ -30,6 +30,8 @@ XACRO_NS = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
 SECRET = "SECRET-7f3a9c-CONTENT"
 ROOT = Path(__file__).resolve().parents[1]
 HANDS = ROOT / "hands"
+#: FIFOs and /dev/zero.
+POSIX_ONLY = pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs and /dev/zero")
 
 
 @pytest.fixture
@@ -557,7 +559,7 @@ def make_huge(path: Path) -> None:
         f.truncate(65 * 1024 * 1024)  # sparse: no disk used
 
 
-@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+@POSIX_ONLY
 @pytest.mark.parametrize(
     ("make_bad", "reason"),
     [
@@ -577,6 +579,7 @@ def test_files_that_are_not_read(hand_dir: Path, where: str, make_bad: object, r
     assert any(p.file == str(bad) and reason in p.message for p in problems), problems
 
 
+@POSIX_ONLY
 def test_a_package_xml_that_is_a_fifo_is_not_opened(tmp_path: Path) -> None:
     package = tmp_path / "pkg"
     (package / "urdf").mkdir(parents=True)
@@ -620,6 +623,7 @@ def mesh_urdf(folder: Path, filename: str) -> Path:
         "meshes/huge.stl",
     ],
 )
+@POSIX_ONLY
 def test_meshes_stay_in_trusted_folders(hand_dir: Path, tmp_path: Path, filename: str) -> None:
     outside = tmp_path / "outside"
     outside.mkdir()
@@ -719,7 +723,11 @@ def test_bundled_xacro_hands_expand_as_xacro_expands_them() -> None:
 def test_the_accepted_grammar(hand_dir: Path) -> None:
     (hand_dir / "dims.xacro").write_text(
         f'<robot {XACRO_NS}><xacro:property name="width" value="0.02"/>'
-        '<xacro:property name="tags" value="${[1, 2, 3]}"/></robot>'
+        '<xacro:property name="tags" value="${[1, 2, 3]}"/>'
+        '<xacro:include filename="inner.xacro" ns="inner"/></robot>'
+    )
+    (hand_dir / "inner.xacro").write_text(
+        f'<robot {XACRO_NS}><xacro:property name="three" value="${{1 + 2}}"/></robot>'
     )
     path = write_hand(
         hand_dir,
@@ -743,10 +751,18 @@ def test_the_accepted_grammar(hand_dir: Path) -> None:
   <xacro:finger prefix="f2" angle="${dims.width * 1000 + 1}"/>
   """
         + leaf("t_${table[1][1]}_${len(dims.tags)}_${dims.tags[-1]}_${int(7 // 2)}_${7 % 4}")
+        + leaf("n_${dims.inner.three}")
         + leaf("s_${'ab' * 2}${str(1 &lt; 2 &lt;= 3)}_${'x' in 'xyz'}_${(1, 2)[0:1]}"),
     )
     desc = load_hand(path)
-    assert desc.links == ("palm", "f1_right", "f2_right", "t_3_3_3_3_3", "s_ababTrue_True_(1,)")
+    assert desc.links == (
+        "palm",
+        "f1_right",
+        "f2_right",
+        "t_3_3_3_3_3",
+        "n_3",
+        "s_ababTrue_True_(1,)",
+    )
     f1, f2 = desc.joint("f1_j"), desc.joint("f2_j")
     assert f1.xyz == pytest.approx((0.04 * 0.8660254037844387, -0.04, 0.0))
     assert f2.xyz[0] == pytest.approx(0.04 * math.cos(math.radians(21)))  # 0.02 m -> 21 deg
