@@ -26,6 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from underact import registry
+from underact.description.types import PadAnnotation
 from underact.errors import GraspError, InvalidArgumentError, UnknownNameError
 from underact.kinematics import KinematicState, frame_support
 from underact.model import HandModel
@@ -60,6 +61,33 @@ class ContactClosure:
     iterations: int
     converged: bool
     limits_violated: tuple[str, ...]
+
+
+def _check_planar_normal(hand: HandModel, pad: PadAnnotation) -> None:
+    """Refuse a pad whose normal has no direction in a planar hand's plane.
+
+    A planar contact measures the angle of the pad normal about z; a normal along ±z of the
+    root frame (anywhere along the pad) has none. Checked at zero joint angles: the links of a
+    planar hand turn about z only, which keeps in-plane lengths.
+
+    Raises:
+        InvalidArgumentError: naming the pad, its link and the fix.
+    """
+    from underact.description._urdf import joint_frames
+    from underact.plugins.contacts.pad import PadCurve
+
+    desc = hand.description
+    frames = joint_frames(desc.root_link, desc.joints)
+    rotation = next((frames[j.name][0] for j in desc.joints if j.child == pad.link), np.eye(3))
+    curve = PadCurve(pad)
+    samples = np.linspace(0.0, curve.length, 9) if curve.rho > 0.0 else np.zeros(1)
+    in_plane = min(float(np.linalg.norm((rotation @ curve.normal(s))[:2])) for s in samples)
+    if in_plane < 1e-6:
+        raise InvalidArgumentError(
+            f"pad {pad.name!r} on link {pad.link!r}: its normal is along z of the palm frame, "
+            "so a planar contact cannot tell which way it faces; give the pad a normal in the "
+            "hand's x–y plane (`underact init` writes one from the fingertip geometry)"
+        )
 
 
 def default_contact(motion: str) -> str:
@@ -141,6 +169,8 @@ class Grasp:
                     + ", ".join(cls.pad_shapes),
                     parameter="contacts",
                 )
+            if cls.motion == "planar":
+                _check_planar_normal(hand, pad)
             self.contacts.append(cls(pad, obj))
         self.tendons = [registry.tendons.get(t.route)(t) for t in desc.tendons]
 

@@ -8,7 +8,9 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
 from lxml import etree
+from numpy.typing import NDArray
 
 from underact.description._annotations import (
     Annotations,
@@ -17,7 +19,7 @@ from underact.description._annotations import (
     top_level_annotations,
 )
 from underact.description._problems import ProblemLog, allowed_list
-from underact.description._urdf import UrdfTree, planar_violations, read_urdf
+from underact.description._urdf import UrdfTree, joint_frames, planar_violations, read_urdf
 from underact.description._xacro import expand_xacro, is_xacro
 from underact.description._xml import elements, local_name, parse_document, read_bytes
 from underact.description.types import (
@@ -25,9 +27,11 @@ from underact.description.types import (
     PadAnnotation,
     SourceLocation,
     TendonAnnotation,
+    Vector3,
 )
 
 PathLike = str | os.PathLike[str]
+FloatArray = NDArray[np.float64]
 
 #: Attributes of a sidecar's root element.
 _SIDECAR_ROOT_ATTRIBUTES = ("robot",)
@@ -78,7 +82,7 @@ def load_hand(
     if annotated:
         tendons, pads = tuple(result.tendons), tuple(result.pads)
     else:
-        tendons, pads = _plain_hand_tendons(tree), _plain_hand_pads(tree)
+        tendons, pads = _plain_hand_tendons(tree), _plain_hand_pads(tree, motion)
     log.raise_if_any()
     return HandDescription(
         name=tree.name,
@@ -232,22 +236,74 @@ def _plain_hand_tendons(tree: UrdfTree) -> tuple[TendonAnnotation, ...]:
     )
 
 
-def _plain_hand_pads(tree: UrdfTree) -> tuple[PadAnnotation, ...]:
-    """A point pad (sphere of radius 0) at the origin of each leaf link, normal +z."""
-    return tuple(
-        PadAnnotation(
-            name=link,
-            link=link,
-            shape="sphere",
-            xyz=(0.0, 0.0, 0.0),
-            normal=(0.0, 0.0, 1.0),
-            tangent=(1.0, 0.0, 0.0),
-            length=0.0,
-            radius=0.0,
-            source=SourceLocation(tree.file, tree.link_lines.get(link)),
+def _plain_hand_pads(tree: UrdfTree, motion: str) -> tuple[PadAnnotation, ...]:
+    """A point pad (sphere of radius 0) at the origin of each leaf link.
+
+    Its normal is +z of the link frame for a spatial hand. For a planar hand +z of the root
+    frame is no direction in the plane (a planar contact measures the angle of the normal in
+    the x–y plane, undefined for a normal along z), so the normal is the in-plane direction,
+    at zero joint angles, from the link's origin toward the centroid of the leaf links'
+    origins (toward the palm's origin if they coincide, else +x of the root frame), expressed
+    in the link frame; the tangent is that direction turned by +90° about z.
+    """
+    leaves = tree.leaf_links
+    directions = _planar_pad_directions(tree, leaves) if motion == "planar" else {}
+    pads = []
+    for link in leaves:
+        normal, tangent = directions.get(link, ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0)))
+        pads.append(
+            PadAnnotation(
+                name=link,
+                link=link,
+                shape="sphere",
+                xyz=(0.0, 0.0, 0.0),
+                normal=normal,
+                tangent=tangent,
+                length=0.0,
+                radius=0.0,
+                source=SourceLocation(tree.file, tree.link_lines.get(link)),
+            )
         )
-        for link in tree.leaf_links
-    )
+    return tuple(pads)
+
+
+def _planar_pad_directions(
+    tree: UrdfTree, leaves: Sequence[str]
+) -> dict[str, tuple[Vector3, Vector3]]:
+    """``(normal, tangent)`` of each leaf's default pad of a planar hand, link frame."""
+    if tree.root_link is None:
+        return {}
+    frames = joint_frames(tree.root_link, tree.joints)
+    poses = {j.child: frames[j.name] for j in tree.joints if j.name in frames}
+    placed = {link: poses[link] for link in leaves if link in poses}
+    if not placed:
+        return {}
+    centroid = np.mean([p for _, p in placed.values()], axis=0)
+    scale = max(float(np.linalg.norm(p)) for _, p in placed.values()) or 1.0
+    out: dict[str, tuple[Vector3, Vector3]] = {}
+    for link, (rotation, position) in placed.items():
+        direction = np.zeros(3)
+        for candidate in (centroid - position, -position, np.array([1.0, 0.0, 0.0])):
+            candidate = np.array([candidate[0], candidate[1], 0.0])
+            if float(np.linalg.norm(candidate)) > 1e-9 * scale:
+                direction = candidate / np.linalg.norm(candidate)
+                break
+        along = np.array([-direction[1], direction[0], 0.0])
+        normal = rotation.T @ direction
+        tangent = rotation.T @ along
+        out[link] = (_rounded(normal), _rounded(tangent))
+    return out
+
+
+def _rounded(vector: FloatArray) -> Vector3:
+    """A unit vector with components within 1e-15 of 0 or ±1 snapped (clean sidecars)."""
+    values = [float(v) for v in vector]
+    for k, v in enumerate(values):
+        for exact in (0.0, 1.0, -1.0):
+            if abs(v - exact) < 1e-15:
+                values[k] = exact
+    x, y, z = values
+    return (x, y, z)
 
 
 def _package_dirs(given: Sequence[Path], urdf_path: Path) -> tuple[Path, ...]:
