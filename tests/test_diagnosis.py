@@ -135,11 +135,12 @@ def test_an_object_too_small(tmp_path: Path) -> None:
     assert "does not reach the object: gap" in gaps[0].message()
 
 
-def test_the_same_small_object_in_an_open_hand_is_not_too_small(tmp_path: Path) -> None:
+def test_the_same_small_object_in_an_open_hand_is_not_too_small() -> None:
     """Before the fingers close, a gap to a small object is only a gap."""
     grasp = first_grasp("5mm")
     causes = diagnose(grasp, grasp.initial_guess()).causes
-    assert causes and all(isinstance(c, PadGap) for c in causes)
+    assert not any(isinstance(c, ObjectTooSmall) for c in causes)
+    assert [c.pad for c in causes if isinstance(c, PadGap)] == ["left_tip", "right_tip"]
 
 
 def test_a_pad_off_the_object_gets_an_object_xyz_that_fits(
