@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -272,7 +273,7 @@ def contacts_at_pad_ends(grasp: Grasp, q: FloatArray) -> list[ContactAtPadEnd]:
         if lo + tol < s < hi - tol:
             continue
         end = "start" if s <= lo + tol else "end"
-        facing = _unclipped_parameter(contact, state)
+        facing = unclipped_parameter(contact, state)
         overrun = max(0.0, facing - hi) if end == "end" else max(0.0, lo - facing)
         needed = hi + overrun if end == "end" else None
         out.append(
@@ -283,11 +284,11 @@ def contacts_at_pad_ends(grasp: Grasp, q: FloatArray) -> list[ContactAtPadEnd]:
     return out
 
 
-def _unclipped_parameter(contact: object, state: object) -> float:
+def unclipped_parameter(contact: Any, state: Any) -> float:
     """The pad parameter of the point nearest the object's centre, not clipped to the pad."""
-    curve = contact.curve  # type: ignore[attr-defined]
-    oMf = state.data.oMf[contact.pad_frame]  # type: ignore[attr-defined]
-    centre = state.position(contact.object_frame)  # type: ignore[attr-defined]
+    curve = contact.curve
+    oMf = state.data.oMf[contact.pad_frame]
+    centre = state.position(contact.object_frame)
     local = oMf.rotation.T @ (centre - oMf.translation)
     if curve.rho == 0.0:
         d = local - curve.x0
