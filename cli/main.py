@@ -182,6 +182,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="figure file (.png or .svg; default MAPFILE.png)")
     p.set_defaults(run=_run, command_module="manifold_commands", command_name="plot")
 
+    p = sub.add_parser(
+        "init",
+        help="write a sidecar for a hand: pads, object_xyz and (plain URDF) assumed actuation",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    hand_args(p)
+    p.add_argument("--object", required=True, metavar="SHAPE", help="e.g. cylinder:diameter=25mm")
+    p.add_argument(
+        "--out",
+        metavar="FILE.xml",
+        help="the sidecar to write (default: ROBOT.underact.xml in the current folder)",
+    )
+    p.add_argument(
+        "--pads",
+        metavar="LINK[,LINK...]",
+        help="fingertip links to put pads on (default: every leaf link with a primitive)",
+    )
+    p.add_argument(
+        "--no-check",
+        action="store_true",
+        help="do not try the sidecar (the initial grasp at the default squeeze)",
+    )
+    p.set_defaults(run=_run, command_module="init_commands", command_name="init")
+
     p = sub.add_parser("view", help="meshcat view of a hand's grasp or of a saved map")
     p.add_argument("target", metavar="HAND|MAPFILE", help="a hand (as elsewhere) or a .npz map")
     object_args(p, required=False)
@@ -209,6 +234,7 @@ FLAG_OF_PARAMETER = {
     "max_friction": "--max-friction",
     "waypoints": "--path",
     "units": "--units",
+    "tips": "--pads",
 }
 
 #: Flags whose value may start with ``-`` (a negative length): ``--delta-alpha -0.5mm,0.5mm``

@@ -17,9 +17,11 @@ and writes what a grasp needs and a plain URDF does not say:
   the axis most of those joints share (an abduction joint turns about another). Closing is the
   side of the larger range of motion from zero (fingers flex farther than they extend), or, for
   a symmetric range, the side that moves the fingertip toward the object. Each finger's flexing
-  joints get one pulley tendon (radius ``±max(2 mm, 0.1 |r|)``, signed so that pulling closes)
-  and a torsion spring (50 mN·m/rad on the finger's first flexing joint, doubling at
-  each further one, rest at the URDF's zero clipped into the limits); every other movable joint
+  joints get one pulley tendon (radius ``±max(2 mm, 0.1 |r|)`` on the first, half the previous
+  one's on each further joint, at least 2 mm; signed so that pulling closes) and a torsion
+  spring (50 mN·m/rad on the first, four times stiffer at each further joint, rest at the URDF's
+  zero clipped into the limits), the proportions of the paper's iHY finger (Odhner & Dollar
+  2015: 9/4.25 mm pulleys, 44/195 mN·m/rad); every other movable joint
   keeps its direct drive and no spring.
 * **object_xyz**, where the closing fingers meet an object of that size. First guess: the
   centroid of the fingertip primitives' centres at the start posture. The guess is checked by
@@ -71,8 +73,9 @@ FloatArray = NDArray[np.float64]
 #: Torsion stiffness [N·m/rad] assumed on a finger's first flexing joint of a plain hand.
 ASSUMED_STIFFNESS = 0.05
 #: Each further flexing joint of the finger is this many times stiffer.
-STIFFNESS_RATIO = 2.0
-#: Pulley radius [m] assumed: this fraction of the distance from the joint to the fingertip...
+STIFFNESS_RATIO = 4.0
+#: Pulley radius [m] assumed on a finger's first flexing joint: this fraction of the distance
+#: from the joint to the fingertip (half the previous joint's on each further one)...
 PULLEY_FRACTION = 0.1
 #: ...but at least this [m].
 MIN_PULLEY = 0.002
@@ -402,6 +405,7 @@ def init_sidecar(
     *,
     annotations: str | os.PathLike[str] | None = None,
     allow_outside_includes: bool = False,
+    tips: Sequence[str] | None = None,
     check: bool = True,
 ) -> Sidecar:
     """Choose pads, ``object_xyz`` and (for a plain hand) springs and tendons for ``hand``
@@ -412,10 +416,13 @@ def init_sidecar(
         obj: The object.
         annotations: A sidecar the hand already has (its pads, springs and tendons are kept).
         allow_outside_includes: Let xacro includes reach outside the hand's folder.
+        tips: The fingertip links to put pads on (default: every leaf link with a primitive);
+            plain hands only.
         check: Load the sidecar back and solve the initial grasp (the result's ``check``).
 
     Raises:
-        InvalidArgumentError: no fingertip has primitive geometry to put a pad on.
+        InvalidArgumentError: no fingertip has primitive geometry to put a pad on, or ``tips``
+            names a link that is no leaf link.
         HandDescriptionError: the hand's files have problems.
     """
     from underact.hands import resolve_hand
@@ -433,7 +440,16 @@ def init_sidecar(
     planar = desc.motion == "planar"
 
     if plain:
-        tips = [p.link for p in desc.pads]
+        leaves = [p.link for p in desc.pads]
+        if tips is not None:
+            for tip in tips:
+                if tip not in leaves:
+                    raise InvalidArgumentError(
+                        f"tips: {tip!r} is not a fingertip (leaf) link of {desc.name!r}; "
+                        f"fingertip links: {', '.join(leaves)}",
+                        parameter="tips",
+                    )
+        tips = list(tips) if tips is not None else leaves
         usable = [t for t in tips if t in primitives]
         for tip in tips:
             if tip not in primitives:
@@ -573,13 +589,15 @@ def _assume_actuation(
         flexing = _largest_parallel_group(moving, joints)
         pulleys = []
         stiffness = ASSUMED_STIFFNESS
+        radius = 0.0
         for name in flexing:
             axis, origin = joints[name]
             r = tip_point - origin
             reach = float(np.linalg.norm(r))
             k = hand.joint(name).coords.start
             sign = _closing_sign(float(lo[k]), float(hi[k]), float(np.cross(axis, r) @ d))
-            pulleys.append(Pulley(name, sign * max(MIN_PULLEY, PULLEY_FRACTION * reach), source))
+            radius = max(MIN_PULLEY, PULLEY_FRACTION * reach) if not pulleys else radius / 2
+            pulleys.append(Pulley(name, sign * max(MIN_PULLEY, radius), source))
             rest = float(np.clip(0.0, lo[k], hi[k]))
             springs.append(
                 JointAnnotation(
@@ -683,47 +701,71 @@ def _object_at(grasp: Grasp, q: FloatArray, centre: FloatArray) -> FloatArray:
     return q
 
 
-def _gaps(grasp: Grasp, q: FloatArray) -> FloatArray:
+def _gaps(
+    grasp: Grasp, q: FloatArray, closing: Sequence[FloatArray | None] | None = None
+) -> FloatArray:
     """Pad-to-surface gaps [m] (a round pad's from its centre: it touches wherever it faces),
-    then how far [m] the object's centre faces each pad beyond its ends (0 when it faces the
-    pad)."""
+    then how far [m] the object's centre is off each pad: beyond a flat or curved pad's ends,
+    or behind a round pad's fingertip (against ``closing``, the direction the fingertip
+    moves as the tendons close; the object sits where the fingers close to)."""
     from underact.analysis.diagnosis import unclipped_parameter
 
     state = grasp.state(q, order=1)
     centre = state.position(grasp.contacts[0].object_frame)
-    gaps, overruns = [], []
-    for contact in grasp.contacts:
+    gaps, offs = [], []
+    for k, contact in enumerate(grasp.contacts):
         curve = contact.curve
         if contact.pad.shape == "sphere":
             middle = state.point(contact.pad_frame, curve.centre)
             gaps.append(float(np.linalg.norm(centre - middle)) - curve.rho - grasp.obj.radius)
-            overruns.append(0.0)
+            v = closing[k] if closing is not None else None
+            offs.append(0.0 if v is None else max(0.0, -float((centre - middle) @ v)))
         else:
             gaps.append(float(contact.gap(state)))
             s = unclipped_parameter(contact, state)
-            overruns.append(max(0.0, s - curve.length) + max(0.0, -s))
-    return np.asarray(gaps + overruns)
+            offs.append(max(0.0, s - curve.length) + max(0.0, -s))
+    return np.asarray(gaps + offs)
 
 
-def _fit_centre(grasp: Grasp, q: FloatArray, centre: FloatArray) -> tuple[FloatArray, float]:
+def _tip_points(grasp: Grasp, q: FloatArray) -> list[FloatArray]:
+    state = grasp.state(q, order=1)
+    return [state.point(c.pad_frame, c.curve.centre) for c in grasp.contacts]
+
+
+def _directions(
+    before: Sequence[FloatArray], after: Sequence[FloatArray]
+) -> list[FloatArray | None]:
+    out: list[FloatArray | None] = []
+    for a, b in zip(before, after, strict=True):
+        d = b - a
+        out.append(_unit(d) if np.linalg.norm(d) > 1e-9 else None)
+    return out
+
+
+def _fit_centre(
+    grasp: Grasp,
+    q: FloatArray,
+    centre: FloatArray,
+    closing: Sequence[FloatArray | None] | None = None,
+) -> tuple[FloatArray, float]:
     """The object centre that best closes every gap at the hand posture of ``q`` (Gauss–Newton
     on the centre, numerical Jacobian), and the largest gap left [m]."""
     dims = 2 if grasp.hand.motion == "planar" else 3
     c = np.array(centre, dtype=float)
-    gaps = _gaps(grasp, _object_at(grasp, q, c))
+    gaps = _gaps(grasp, _object_at(grasp, q, c), closing)
     h = 1e-7
     for _ in range(20):
         jac = np.empty((gaps.size, dims))
         for k in range(dims):
             e = np.zeros(3)
             e[k] = h
-            jac[:, k] = (_gaps(grasp, _object_at(grasp, q, c + e)) - gaps) / h
+            jac[:, k] = (_gaps(grasp, _object_at(grasp, q, c + e), closing) - gaps) / h
         step = -np.linalg.lstsq(jac, gaps, rcond=None)[0]
         longest = float(np.max(np.abs(step)))
         if longest > 0.01:
             step *= 0.01 / longest
         c[:dims] += step
-        gaps = _gaps(grasp, _object_at(grasp, q, c))
+        gaps = _gaps(grasp, _object_at(grasp, q, c), closing)
         if longest < 1e-10:
             break
     return c, float(np.max(np.abs(gaps)))
@@ -757,26 +799,33 @@ def _closing_path_meeting(
     q = grasp.initial_guess()
     alpha0 = grasp.tendon_lengths(grasp.state(q, order=1)) - 1e-4
     centre = np.array(guess, dtype=float)
-    best: tuple[float, FloatArray, FloatArray, FloatArray] | None = None
+    best: tuple[float, FloatArray, FloatArray, FloatArray, list] | None = None
     steps = np.linspace(0.0, travel, 41) if closing.any() and travel > 0 else np.zeros(1)
+    tips = _tip_points(grasp, q)
+    moving: list[FloatArray | None] = [None] * len(tips)
     for tau in steps:
         alpha = alpha0 - tau * closing
         try:
             q = free_hand_equilibrium(grasp, alpha, q).q
         except (UnderactError, np.linalg.LinAlgError):
             break
-        centre, worst = _fit_centre(grasp, q, centre)
+        now = _tip_points(grasp, q)
+        moving = [
+            m if d is None else d for m, d in zip(moving, _directions(tips, now), strict=True)
+        ]
+        tips = now
+        centre, worst = _fit_centre(grasp, q, centre, moving)
         if best is None or worst < best[0]:
-            best = (worst, centre.copy(), q.copy(), alpha.copy())
+            best = (worst, centre.copy(), q.copy(), alpha.copy(), list(moving))
         if worst < 1e-6:
             break
     if best is None:
         return None
-    worst, centre, q, alpha = best
+    worst, centre, q, alpha, moving = best
     dims = 2 if desc.motion == "planar" else 3
     h = 1e-6
     for _ in range(60):
-        residual = _gaps(grasp, _object_at(grasp, q, centre))
+        residual = _gaps(grasp, _object_at(grasp, q, centre), moving)
         if float(np.max(np.abs(residual))) < 1e-8:
             break
         jac = np.empty((residual.size, alpha.size + dims))
@@ -785,13 +834,14 @@ def _closing_path_meeting(
                 da = np.zeros(alpha.size)
                 da[j] = h
                 moved = free_hand_equilibrium(grasp, alpha - da, q).q
-                jac[:, j] = (residual - _gaps(grasp, _object_at(grasp, moved, centre))) / h
+                jac[:, j] = (residual - _gaps(grasp, _object_at(grasp, moved, centre), moving)) / h
         except (UnderactError, np.linalg.LinAlgError):
             break
         for k in range(dims):
             e = np.zeros(3)
             e[k] = h
-            jac[:, alpha.size + k] = (_gaps(grasp, _object_at(grasp, q, centre + e)) - residual) / h
+            shifted = _object_at(grasp, q, centre + e)
+            jac[:, alpha.size + k] = (_gaps(grasp, shifted, moving) - residual) / h
         step = -np.linalg.lstsq(jac, residual, rcond=None)[0]
         longest = float(np.max(np.abs(step)))
         if longest > 0.003:
@@ -806,7 +856,7 @@ def _closing_path_meeting(
             break
         alpha = alpha + step[: alpha.size]
         centre[:dims] += step[alpha.size :]
-    if float(np.max(np.abs(_gaps(grasp, _object_at(grasp, q, centre))))) > 1e-6:
+    if float(np.max(np.abs(_gaps(grasp, _object_at(grasp, q, centre), moving)))) > 1e-6:
         return None
     return centre, q[: grasp.n_theta]
 
@@ -933,6 +983,8 @@ def _document(
         note = None
         if tag == "pad" and name in found:
             note = f" pad from the fingertip's {found[name]} "
+        elif tag == "spring" and name in spring_joints and name in direct:
+            note = " assumed spring; the joint is directly driven, so it only sets where it starts "
         elif tag == "spring" and name in spring_joints:
             note = " assumed spring "
         elif tag == "tendon" and name in tendon_names:
