@@ -80,7 +80,10 @@ def test_plain_urdf_gets_direct_tendons_and_point_pads() -> None:
     assert [p.name for p in desc.pads] == ["left_distal_link", "right_distal_link"]
     pad = desc.pads[0]
     assert (pad.link, pad.shape, pad.radius, pad.length) == ("left_distal_link", "sphere", 0.0, 0.0)
-    assert (pad.xyz, pad.normal, pad.tangent) == ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
+    # a planar hand: the normal lies in the plane, toward the centroid of the fingertips
+    assert (pad.xyz, pad.normal, pad.tangent) == ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    right = desc.pads[1]  # its finger is turned half a turn about y: +x of its frame is -x
+    assert (right.normal, right.tangent) == ((1.0, 0.0, 0.0), (0.0, -1.0, 0.0))
     assert pad.source.file == str(TWO_FINGER) and pad.source.line == 7
 
 

@@ -64,7 +64,7 @@ def test_a_joint_driven_onto_its_stop(held: tuple[Grasp, np.ndarray]) -> None:
     )
     message = stop.message()
     assert "joint 'left_proximal' is on its lower stop 0 rad" in message
-    assert "a squeeze of at most 0.7 mm" in message
+    assert "a smaller squeeze (0.7 mm works)" in message
 
 
 def test_a_joint_past_its_upper_stop_says_past(held: tuple[Grasp, np.ndarray]) -> None:

@@ -587,7 +587,7 @@ def _assume_actuation(
             if reach > 1e-9 and float(np.linalg.norm(np.cross(axis, r))) >= FLEXING * reach:
                 moving.append(name)
         flexing = _largest_parallel_group(moving, joints)
-        pulleys = []
+        pulleys: list[Pulley] = []
         stiffness = ASSUMED_STIFFNESS
         radius = 0.0
         for name in flexing:
@@ -945,7 +945,17 @@ def _check(
         return GraspCheck(touched, False, DEFAULT_SQUEEZE, (str(exc),))
     if result.equilibrium.converged:
         return GraspCheck(True, True, DEFAULT_SQUEEZE)
-    causes = diagnose(grasp, result.equilibrium.q).messages()
+    works = None
+    squeeze = DEFAULT_SQUEEZE
+    for _ in range(4):  # a squeeze that works: halve until the grasp holds
+        squeeze /= 2
+        try:
+            if initial_grasp(grasp, squeeze=squeeze, require=False).equilibrium.converged:
+                works = squeeze
+                break
+        except (UnderactError, np.linalg.LinAlgError):
+            break
+    causes = diagnose(grasp, result.equilibrium.q, squeeze_reached=works).messages()
     return GraspCheck(True, False, DEFAULT_SQUEEZE, tuple(causes) or ("no physical cause found",))
 
 
@@ -991,7 +1001,9 @@ def _document(
             note = " assumed tendon: closes this finger "
         if note:
             element.addprevious(etree.Comment(_comment(note)))
-    data: bytes = etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True)
+    text = etree.tostring(root, encoding="utf-8")
+    tidy = etree.fromstring(text, etree.XMLParser(remove_blank_text=True))
+    data: bytes = etree.tostring(tidy, xml_declaration=True, encoding="utf-8", pretty_print=True)
     return data
 
 

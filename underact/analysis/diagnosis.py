@@ -67,7 +67,8 @@ class JointAtStop:
         limit: The limit it sits on [rad or m].
         side: ``lower`` or ``upper``.
         unit: ``angle`` (rad) or ``length`` (m).
-        squeeze_reached: The largest squeeze reached before it [m], if the caller knew it.
+        squeeze_reached: A squeeze [m] at which the grasp holds (the largest reached, if the
+            caller knows it), for the fix.
     """
 
     label: str
@@ -87,7 +88,7 @@ class JointAtStop:
         )
         fixes = []
         if self.squeeze_reached is not None and self.squeeze_reached > 0.0:
-            fixes.append(f"a squeeze of at most {_mm(self.squeeze_reached)}")
+            fixes.append(f"a smaller squeeze ({_mm(self.squeeze_reached)} works)")
         widen = "lower" if self.side == "lower" else "raise"
         fixes.append(f"{widen} its {self.side} limit in the URDF if the mechanism allows it")
         return text + "; fix: " + ", or ".join(fixes)
