@@ -353,7 +353,7 @@ def _pad_from_primitive(
 
 
 # ---------------------------------------------------------------------- the choice
-def _poses(hand: HandModel, theta: FloatArray) -> tuple[Grasp | None, dict[str, tuple]]:
+def _poses(hand: HandModel, theta: FloatArray) -> dict[str, tuple[FloatArray, FloatArray]]:
     """World rotation and origin of every link at hand coordinates ``theta``."""
     import pinocchio as pin
 
@@ -364,12 +364,12 @@ def _poses(hand: HandModel, theta: FloatArray) -> tuple[Grasp | None, dict[str, 
     for link in hand.description.links:
         placement = data.oMf[hand.link_frame(link)]
         out[link] = (np.array(placement.rotation), np.array(placement.translation))
-    return None, out
+    return out
 
 
 def _joint_poses(hand: HandModel, theta: FloatArray) -> dict[str, tuple[FloatArray, FloatArray]]:
     """World axis and origin of every movable joint at ``theta`` (its child link's frame)."""
-    _, links = _poses(hand, theta)
+    links = _poses(hand, theta)
     out = {}
     for joint in hand.description.movable_joints:
         rotation, origin = links[joint.child]
@@ -435,7 +435,7 @@ def init_sidecar(
     notes: list[str] = []
     base = HandModel(desc)
     theta0 = _start_theta(base)
-    _, links = _poses(base, theta0)
+    links = _poses(base, theta0)
     primitives = _link_primitives(desc)
     planar = desc.motion == "planar"
 
@@ -520,7 +520,7 @@ def init_sidecar(
 def _choose_pads(
     tips: Sequence[str],
     primitives: dict[str, _Primitive],
-    links: dict[str, tuple],
+    links: dict[str, tuple[FloatArray, FloatArray]],
     centres: dict[str, FloatArray],
     guess: FloatArray,
     planar: bool,
@@ -727,6 +727,18 @@ def _gaps(
     return np.asarray(gaps + offs)
 
 
+def _off_middle(grasp: Grasp, q: FloatArray) -> float:
+    """How far [m] the object's centre faces each flat or curved pad from its middle, summed."""
+    from underact.analysis.diagnosis import unclipped_parameter
+
+    state = grasp.state(q, order=1)
+    return sum(
+        abs(unclipped_parameter(c, state) - 0.5 * c.curve.length)
+        for c in grasp.contacts
+        if c.pad.shape != "sphere"
+    )
+
+
 def _tip_points(grasp: Grasp, q: FloatArray) -> list[FloatArray]:
     state = grasp.state(q, order=1)
     return [state.point(c.pad_frame, c.curve.centre) for c in grasp.contacts]
@@ -778,8 +790,9 @@ def _closing_path_meeting(
     touch an object of that size at every pad, facing it.
 
     First every non-direct tendon is shortened by equal steps from the start posture (the free
-    hand, no contact), fitting at each step the centre that best touches every pad; the step
-    that comes closest starts a Newton iteration on the tendon inputs and the centre together
+    hand, no contact), fitting at each step the centre that best touches every pad; of the
+    steps that touch every pad, the one whose contacts are nearest the pads' middles (else the
+    step that comes closest) starts a Newton iteration on the tendon inputs and the centre together
     (least-norm steps: the object goes where the fingers meet it with the least change).
     ``None`` when no posture touches every pad.
     """
@@ -799,7 +812,7 @@ def _closing_path_meeting(
     q = grasp.initial_guess()
     alpha0 = grasp.tendon_lengths(grasp.state(q, order=1)) - 1e-4
     centre = np.array(guess, dtype=float)
-    best: tuple[float, FloatArray, FloatArray, FloatArray, list] | None = None
+    best: tuple[tuple[float, float], FloatArray, FloatArray, FloatArray, list] | None = None
     steps = np.linspace(0.0, travel, 41) if closing.any() and travel > 0 else np.zeros(1)
     tips = _tip_points(grasp, q)
     moving: list[FloatArray | None] = [None] * len(tips)
@@ -815,13 +828,13 @@ def _closing_path_meeting(
         ]
         tips = now
         centre, worst = _fit_centre(grasp, q, centre, moving)
-        if best is None or worst < best[0]:
-            best = (worst, centre.copy(), q.copy(), alpha.copy(), list(moving))
-        if worst < 1e-6:
-            break
+        # touching every pad first, then the contacts nearest the pads' middles
+        score = (max(worst, 1e-6), _off_middle(grasp, _object_at(grasp, q, centre)))
+        if best is None or score < best[0]:
+            best = (score, centre.copy(), q.copy(), alpha.copy(), list(moving))
     if best is None:
         return None
-    worst, centre, q, alpha, moving = best
+    _, centre, q, alpha, moving = best
     dims = 2 if desc.motion == "planar" else 3
     h = 1e-6
     for _ in range(60):
@@ -881,7 +894,7 @@ def _aim_sphere_pads(
     posture where they meet it."""
     centre, theta = found
     hand = HandModel(desc)
-    _, links = _poses(hand, theta)
+    links = _poses(hand, theta)
     pads = []
     for pad in desc.pads:
         if pad.shape != "sphere" or pad.radius <= 0.0:
