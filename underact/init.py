@@ -15,8 +15,9 @@ and writes what a grasp needs and a plain URDF does not say:
   joint *flexes* its finger when it belongs to that finger only, moves its fingertip
   (``|a × r| ≥ 0.3 |r|``, ``a`` the axis, ``r`` from the joint to the fingertip) and turns about
   the axis most of those joints share (an abduction joint turns about another). Closing is the
-  side of the larger range of motion from zero (fingers flex farther than they extend), or, for
-  a symmetric range, the side that moves the fingertip toward the object. Each finger's flexing
+  side that moves the fingertip toward the object (the centroid of the fingertips) when that is
+  clear (``|(a × r)·d| ≥ 0.3 |r|``, ``d`` the unit direction to it), else the side of the
+  larger range of motion from zero (fingers flex farther than they extend). Each finger's flexing
   joints get one pulley tendon (radius ``±max(2 mm, 0.1 |r|)`` on the first, half the previous
   one's on each further joint, at least 2 mm; signed so that pulling closes) and a torsion
   spring (50 mN·m/rad on the first, four times stiffer at each further joint, rest at the URDF's
@@ -595,7 +596,8 @@ def _assume_actuation(
             r = tip_point - origin
             reach = float(np.linalg.norm(r))
             k = hand.joint(name).coords.start
-            sign = _closing_sign(float(lo[k]), float(hi[k]), float(np.cross(axis, r) @ d))
+            toward = float(np.cross(axis, r) @ d)
+            sign = _closing_sign(float(lo[k]), float(hi[k]), toward, reach)
             radius = max(MIN_PULLEY, PULLEY_FRACTION * reach) if not pulleys else radius / 2
             pulleys.append(Pulley(name, sign * max(MIN_PULLEY, radius), source))
             rest = float(np.clip(0.0, lo[k], hi[k]))
@@ -647,10 +649,13 @@ def _largest_parallel_group(
     return best
 
 
-def _closing_sign(lower: float, upper: float, toward: float) -> float:
-    """+1 if turning the joint positively closes the finger: the side of the larger range of
-    motion from zero (a finger flexes farther than it extends); for a symmetric range, the
-    side that moves the fingertip toward the object (``toward``: ``(a × r)·d``)."""
+def _closing_sign(lower: float, upper: float, toward: float, reach: float) -> float:
+    """+1 if turning the joint positively closes the finger: the side that moves the fingertip
+    toward the object (``toward = (a × r)·d``) when that motion is clear (at least
+    :data:`FLEXING` of the fingertip's distance ``reach``); else the side of the larger range
+    of motion from zero (a finger flexes farther than it extends)."""
+    if abs(toward) >= FLEXING * reach:
+        return 1.0 if toward > 0.0 else -1.0
     flex, extend = abs(upper), abs(lower)
     if (
         math.isfinite(flex)
