@@ -60,13 +60,14 @@ def subset(reachable: um.ReachableMap, keep: np.ndarray) -> um.ReachableMap:
     arrays = {
         f.name: getattr(reachable, f.name)[keep]
         for f in dataclasses.fields(reachable)
-        if f.name not in ("meta", "alpha0", "step", "parent")
+        if f.name not in ("meta", "alpha0", "step", "parent", "hand_text", "source")
     }
     return um.ReachableMap(
         meta=reachable.meta,
         alpha0=reachable.alpha0,
         step=reachable.step,
         parent=parent,
+        hand_text=reachable.hand_text,
         **arrays,
     )
 

@@ -8,13 +8,15 @@ most ``max_friction``; its neighbours are then queued. Every node visited is rec
 rejected ones with the reason. :func:`follow` drives the tendons along a piecewise-linear path
 with continuation and reports where the grasp is lost.
 
-A :class:`ReachableMap` saves to a versioned, self-describing ``.npz`` file, written atomically.
+A :class:`ReachableMap` saves to a versioned, self-contained ``.npz`` file (it carries the hand
+it was made from), written atomically and validated when read (:mod:`underact.map_file`).
 """
 
 from __future__ import annotations
 
+import csv
 import functools
-import json
+import io
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -37,21 +39,17 @@ from underact.equilibrium import (
     solve_batch,
     solve_equilibrium,
 )
-from underact.errors import InvalidArgumentError, UnderactError
-from underact.files import atomic_write, atomic_write_text
+from underact.errors import InvalidArgumentError
+from underact.files import atomic_write_text
 from underact.grasp import Grasp
+from underact.map_file import MAP_FORMAT_VERSION as MAP_FORMAT_VERSION
+from underact.map_file import HandText, read_map, write_map
+from underact.map_file import MapFileError as MapFileError
 
 FloatArray = NDArray[np.float64]
 
-#: Version of the map file layout.
-MAP_FORMAT_VERSION = 1
-
 #: Why a node was rejected (``""`` for a node in the map).
 REASONS = ("normal force lost", "unstable", "limit", "singular", "not converged", "friction")
-
-
-class MapFileError(UnderactError):
-    """A map file that cannot be read: missing, not a map, or of an unknown version."""
 
 
 @dataclass
@@ -61,10 +59,11 @@ class ReachableMap:
     Node ``k`` sits at tendon inputs ``alpha[k] = alpha0 + step · grid[k]``.
 
     Attributes:
-        meta: Self-description: ``hand`` (name), ``hand_file``, ``object`` (kind, radius,
-            length), ``contacts`` (pad, type), ``motion``, ``coordinates`` (labels of ``q``'s
-            tangent), ``tendons``, ``settings``, ``versions`` (underact, pin, proxsuite, numpy),
-            ``created``, ``seconds``.
+        meta: Self-description: ``hand`` (name), ``hand_file`` and ``annotations_file`` (where
+            the hand was read from; information only, never opened again), ``object`` (kind,
+            radius, length), ``contacts`` (pad, type), ``motion``, ``coordinates`` (labels of
+            ``q``'s tangent), ``nq``, ``contact_rows``, ``tendons``, ``settings``, ``versions``
+            (underact, pin, proxsuite, numpy), ``created``, ``seconds``.
         alpha0: Tendon inputs of the initial grasp [m].
         step: Grid step [m].
         grid: Integer grid offsets, ``(N, n_tendons)``.
@@ -79,6 +78,9 @@ class ReachableMap:
         clearance: Smallest distance between the collision geometry of different fingers [m],
             ``(N,)``: negative where the fingers interpenetrate (reported, not a rejection);
             NaN without collision geometry.
+        hand_text: The hand the map was made from, as text (saved in the file; ``None`` for a
+            version-1 file or a map built by hand: then :meth:`grasp` cannot rebuild it).
+        source: The file the map was read from (``""`` if it was not).
     """
 
     meta: dict[str, Any]
@@ -94,6 +96,8 @@ class ReachableMap:
     parent: NDArray[np.int64]
     reason: NDArray[np.str_]
     clearance: FloatArray = field(default_factory=lambda: np.zeros(0))
+    hand_text: HandText | None = None
+    source: str = ""
 
     # ------------------------------------------------------------------ views
     @property
@@ -192,28 +196,34 @@ class ReachableMap:
         return float(0.5 * np.abs(cross).sum())
 
     def grasp(self) -> Grasp:
-        """Rebuild the map's grasp from its self-description (hand file, object, contacts).
+        """Rebuild the map's grasp from the hand it carries (:attr:`hand_text`), the object and
+        the contacts of its meta; no file is opened (the meta's ``hand_file`` is information).
 
-        The contact references are not restored: use the map's ``q`` for poses, not for new
-        solves.
+        Meshes outside the trusted folders are not loaded
+        (:func:`~underact.description.load_hand_from_text`). The contact references are not
+        restored: use the map's ``q`` for poses, not for new solves.
+
+        Raises:
+            MapFileError: the map carries no hand (a version-1 file: rebuild it with
+                ``underact map ... --out``), or its hand does not give its grasp.
         """
-        from underact.api import load_hand
-        from underact.objects import ObjectShape
+        from underact.map_file import rebuild_grasp
 
-        annotations = self.meta.get("annotations_file") or None
-        hand = load_hand(Path(self.meta["hand_file"]), annotations=annotations)
-        o = self.meta["object"]
-        obj = ObjectShape(o["kind"], float(o["radius"]), float(o.get("length", 0.0)))
-        contacts = self.meta["contacts"]
-        return Grasp(hand, obj, [c["type"] for c in contacts], pads=[c["pad"] for c in contacts])
+        return rebuild_grasp(self.meta, self.hand_text, nq=self.q.shape[1], source=self.source)
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the map to ``path`` (``.npz``) atomically: a crash leaves any old file intact."""
+        """Write the map to ``path`` (``.npz``, format version 2, with its hand) atomically: a
+        crash leaves any old file intact. Checked first as :meth:`load` checks it.
+
+        Raises:
+            InvalidArgumentError: ``path`` does not end in ``.npz``.
+            MapFileError: the map would not read back (no hand, a meta key missing, ...).
+        """
         path = Path(path)
         if path.suffix != ".npz":
             raise InvalidArgumentError(f"map file {str(path)!r}: use the .npz extension")
-        arrays: dict[str, Any] = {
+        arrays = {
             "alpha0": self.alpha0,
             "step": np.array(self.step),
             "grid": self.grid,
@@ -225,56 +235,44 @@ class ReachableMap:
             "min_normal": self.min_normal,
             "clearance": self.clearance,
             "parent": self.parent,
-            "reason": self.reason.astype("U32"),
-            "meta": np.array(
-                json.dumps({"format": "underact-map", "version": MAP_FORMAT_VERSION, **self.meta})
-            ),
+            "reason": self.reason,
         }
-        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
-        return path
+        return write_map(path, self.meta, arrays, self.hand_text, REASONS)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ReachableMap:
-        """Read a map written by :meth:`save`.
+        """Read and validate a map written by :meth:`save` (format version 2, or 1 without
+        its hand); no other file is opened. ``docs/cli.md`` lists what is checked.
 
         Raises:
-            MapFileError: the file is missing, not a map, or of a newer format version.
+            MapFileError: one line naming the file, what is wrong and what is allowed.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise MapFileError(f"map file {str(path)!r}: no such file")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in data.files if k != "meta"}
-        except (OSError, ValueError, KeyError) as exc:
-            raise MapFileError(f"map file {str(path)!r} is not an underact map ({exc})") from None
-        if meta.pop("format", None) != "underact-map":
-            raise MapFileError(f"map file {str(path)!r} is not an underact map")
-        version = meta.pop("version", None)
-        if version != MAP_FORMAT_VERSION:
-            raise MapFileError(
-                f"map file {str(path)!r} has format version {version}; this underact reads "
-                f"version {MAP_FORMAT_VERSION}"
-            )
+        contents = read_map(path, REASONS)
+        a = contents.arrays
         return cls(
-            meta=meta,
-            alpha0=arrays["alpha0"],
-            step=float(arrays["step"]),
-            grid=arrays["grid"],
-            q=arrays["q"],
-            lam=arrays["lam"],
-            mu=arrays["mu"],
-            friction=arrays["friction"],
-            margin=arrays["margin"],
-            min_normal=arrays["min_normal"],
-            parent=arrays["parent"],
-            reason=arrays["reason"],
-            clearance=arrays["clearance"],
+            meta=contents.meta,
+            alpha0=a["alpha0"],
+            step=float(a["step"]),
+            grid=a["grid"],
+            q=a["q"],
+            lam=a["lam"],
+            mu=a["mu"],
+            friction=a["friction"],
+            margin=a["margin"],
+            min_normal=a["min_normal"],
+            parent=a["parent"],
+            reason=a["reason"],
+            clearance=a["clearance"],
+            hand_text=contents.hand,
+            source=str(path),
         )
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write one row per node (inputs, object pose, tensions, friction, reason), atomically."""
+        """Write one row per node (inputs, object pose, tensions, friction, reason), atomically.
+
+        Written with the :mod:`csv` module: a name holding a comma, a quote or a line break is
+        quoted. Numbers are ``repr(float)`` (SI: m, N); ``nan``/``inf`` as Python writes them.
+        """
         path = Path(path)
         pose_names = (
             ["x", "y", "psi"]
@@ -289,16 +287,13 @@ class ReachableMap:
             + [f"tension.{t}" for t in tendons]
             + ["friction_cost", "reduced_stiffness_min", "normal_force_min", "finger_clearance"]
         )
-        lines = [",".join(header)]
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(header)
         pose = self.object_pose()
         alpha = self.alpha
         for k in range(self.grid.shape[0]):
-            row = [
-                str(k),
-                str(int(self.parent[k])),
-                str(bool(self.reason[k] == "")),
-                self.reason[k],
-            ]
+            row = [k, int(self.parent[k]), bool(self.reason[k] == ""), str(self.reason[k])]
             row += [repr(float(v)) for v in alpha[k]] + [repr(float(v)) for v in pose[k]]
             row += [repr(float(v)) for v in self.mu[k]]
             row += [
@@ -307,8 +302,8 @@ class ReachableMap:
                 repr(float(self.min_normal[k])),
                 repr(float(self.clearance[k])) if self.clearance.size else "nan",
             ]
-            lines.append(",".join(row))
-        atomic_write_text(path, "\n".join(lines) + "\n")
+            writer.writerow(row)
+        atomic_write_text(path, out.getvalue())
         return path
 
 
@@ -679,6 +674,8 @@ def map_manifold(
         "contacts": [{"pad": c.pad.name, "type": c.name} for c in grasp.contacts],
         "motion": grasp.hand.motion,
         "coordinates": grasp.labels,
+        "nq": grasp.nq,
+        "contact_rows": grasp.n_contact_rows,
         "tendons": [t.label for t in grasp.tendons],
         "settings": {
             "step": step,
@@ -693,7 +690,9 @@ def map_manifold(
         "units": {"alpha": "m", "q": "SI (m, rad)", "mu": "N", "lam": "N"},
         **(meta or {}),
     }
-    return table.to_map(info, alpha0, step)
+    reachable = table.to_map(info, alpha0, step)
+    reachable.hand_text = HandText.of(grasp.hand.description)
+    return reachable
 
 
 class _NodeTable:

@@ -4,7 +4,7 @@ Pure data: nothing here imports Pinocchio. The annotation format is documented i
 ``docs/hand-format.md``; :func:`schema_markdown` renders its attribute tables.
 """
 
-from underact.description.parse import load_hand
+from underact.description.parse import load_hand, load_hand_from_text
 from underact.description.schema import NAMESPACE, schema_markdown
 from underact.description.types import (
     MOTIONS,
@@ -37,6 +37,7 @@ __all__ = [
     "Vector3",
     "ViaPoint",
     "load_hand",
+    "load_hand_from_text",
     "schema_markdown",
     "write_annotations",
 ]

@@ -1,10 +1,11 @@
-"""``load_hand``: a URDF or xacro file (plus optional sidecar annotations) → HandDescription."""
+"""``load_hand``: a URDF or xacro file (plus optional sidecar annotations) → HandDescription;
+``load_hand_from_text``: the same from bytes (a map file's hand), opening no file."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
 
@@ -19,7 +20,13 @@ from underact.description._annotations import (
 from underact.description._problems import ProblemLog, allowed_list
 from underact.description._urdf import UrdfTree, planar_violations, read_urdf
 from underact.description._xacro import expand_xacro, is_xacro
-from underact.description._xml import elements, local_name, parse_document, read_bytes
+from underact.description._xml import (
+    elements,
+    local_name,
+    parse_document,
+    read_bytes,
+    safe_parser,
+)
 from underact.description.types import (
     HandDescription,
     PadAnnotation,
@@ -63,11 +70,50 @@ def load_hand(
     path = Path(os.path.abspath(source))
     given_dirs = tuple(Path(d) for d in package_dirs)
     urdf_xml, urdf_file = _read_source(path, log, given_dirs, allow_outside_includes)
+    sidecar = Path(os.path.abspath(annotations)) if annotations is not None else None
+    return _describe(
+        urdf_xml,
+        urdf_file,
+        log,
+        urdf_path=path,
+        package_dirs=_package_dirs(given_dirs, path),
+        sidecar=None if sidecar is None else _Sidecar(str(sidecar), sidecar),
+    )
+
+
+@dataclass(frozen=True)
+class _Sidecar:
+    """A sidecar annotations document: read from ``path``, or given as ``data``.
+
+    Attributes:
+        file: The file, as shown in problems.
+        path: Where to read it; ``None`` when the bytes are given.
+        data: Its bytes, when not read from a file.
+    """
+
+    file: str
+    path: Path | None
+    data: bytes | None = None
+
+
+def _describe(
+    urdf_xml: bytes | None,
+    urdf_file: str,
+    log: ProblemLog,
+    *,
+    urdf_path: Path,
+    package_dirs: tuple[Path, ...],
+    sidecar: _Sidecar | None,
+) -> HandDescription:
+    """Validate the URDF bytes and the annotations (inline or in ``sidecar``) → description.
+
+    The one validation of :func:`load_hand` and :func:`load_hand_from_text`; raises
+    :class:`HandDescriptionError` with every problem found.
+    """
     robot = parse_document(urdf_xml, urdf_file, log) if urdf_xml is not None else None
     if urdf_xml is None or robot is None:
         log.fail()
     tree = read_urdf(robot, urdf_file, log)
-    sidecar = Path(os.path.abspath(annotations)) if annotations is not None else None
     found = _choose_annotations(robot, tree, sidecar, log)
     annotated = found is not None
     result = Annotations(found.file if found else urdf_file)
@@ -82,9 +128,9 @@ def load_hand(
     log.raise_if_any()
     return HandDescription(
         name=tree.name,
-        urdf_path=path,
+        urdf_path=urdf_path,
         urdf_xml=urdf_xml,
-        package_dirs=_package_dirs(given_dirs, path),
+        package_dirs=package_dirs,
         root_link=tree.root_link or "",
         links=tree.links,
         joints=tree.joints,
@@ -93,8 +139,9 @@ def load_hand(
         pads=pads,
         motion=motion,
         annotated=annotated,
-        annotation_path=sidecar,
+        annotation_path=Path(sidecar.file) if sidecar is not None else None,
         object_xyz=result.object_xyz,
+        annotations_xml=found.data if found is not None and sidecar is not None else None,
     )
 
 
@@ -126,15 +173,17 @@ class _AnnotationSource:
         file: The file, as shown in problems.
         container: ``<robot>`` or the sidecar's root; ``None`` if the sidecar is unreadable.
         elements: The top-level annotation elements in it.
+        data: The sidecar's bytes (``None`` for annotations in the URDF).
     """
 
     file: str
     container: etree._Element | None
     elements: list[etree._Element]
+    data: bytes | None = None
 
 
 def _choose_annotations(
-    robot: etree._Element, tree: UrdfTree, sidecar: Path | None, log: ProblemLog
+    robot: etree._Element, tree: UrdfTree, sidecar: _Sidecar | None, log: ProblemLog
 ) -> _AnnotationSource | None:
     """Where the annotations are; ``None`` if the hand has no annotation at all.
 
@@ -150,21 +199,21 @@ def _choose_annotations(
         log.at(
             tree.file,
             first,
-            f"the URDF carries underact annotations and a sidecar was given too ({sidecar}); "
+            f"the URDF carries underact annotations and a sidecar was given too ({sidecar.file}); "
             f"keep them in one place: remove the underact elements from {tree.file}, or do not "
             "pass the sidecar",
         )
     if from_sidecar is None:
-        return _AnnotationSource(str(sidecar), None, [])
-    return _AnnotationSource(str(sidecar), *from_sidecar)
+        return _AnnotationSource(sidecar.file, None, [])
+    return _AnnotationSource(sidecar.file, *from_sidecar)
 
 
 def _read_sidecar(
-    path: Path, tree: UrdfTree, log: ProblemLog
-) -> tuple[etree._Element, list[etree._Element]] | None:
-    """The root and top-level elements of a sidecar file, ``None`` if it cannot be read."""
-    file = str(path)
-    data = read_bytes(path, file, log)
+    sidecar: _Sidecar, tree: UrdfTree, log: ProblemLog
+) -> tuple[etree._Element, list[etree._Element], bytes] | None:
+    """The root, top-level elements and bytes of a sidecar, ``None`` if it cannot be read."""
+    file = sidecar.file
+    data = sidecar.data if sidecar.path is None else read_bytes(sidecar.path, file, log)
     root = parse_document(data, file, log) if data is not None else None
     if root is None:
         return None
@@ -191,7 +240,8 @@ def _read_sidecar(
             f"robot={robot_name!r} but the URDF's robot is {tree.name!r}: these annotations are "
             "for another hand",
         )
-    return root, top_level_annotations(root, file, log, sidecar=True)
+    assert data is not None  # parsed above
+    return root, top_level_annotations(root, file, log, sidecar=True), data
 
 
 def _motion(result: Annotations, tree: UrdfTree, log: ProblemLog) -> str:
@@ -268,3 +318,117 @@ def _example_robot_data_share() -> list[Path]:
         return []
     share = Path(str(distribution.locate_file("cmeel.prefix/share")))
     return [share] if share.is_dir() else []
+
+
+def load_hand_from_text(
+    urdf_xml: bytes,
+    *,
+    annotations_xml: bytes | None = None,
+    name: str = "<text>",
+    annotations_name: str | None = None,
+    mesh_folders: Sequence[PathLike] | None = None,
+) -> HandDescription:
+    """Validate a hand given as bytes, exactly as :func:`load_hand` validates its files.
+
+    Nothing the text names is opened: ``urdf_xml`` is a URDF (already expanded: no xacro is
+    run, no file included) and ``annotations_xml`` the sidecar's bytes, if the hand had one.
+    Meshes are looked up only in ``mesh_folders`` (default: the trusted folders, those of
+    the bundled hands and example-robot-data's share folder), never in folders the text
+    chooses: a ``<visual>`` or ``<collision>`` whose mesh is not a file inside one of them (an
+    absolute path, a ``file://`` URI, a ``package://`` URI resolving elsewhere or through
+    ``..`` out of the folder) is left out of the description's ``urdf_xml`` and listed in its
+    ``dropped_geometry``; URDF ``<texture>`` elements are left out.
+
+    Args:
+        urdf_xml: The URDF, with its underact annotations if it carries them.
+        annotations_xml: The sidecar annotations document, if the hand had one.
+        name: How the URDF is named in problems (and the description's ``urdf_path``).
+        annotations_name: How the sidecar is named in problems (default ``NAME (annotations)``).
+        mesh_folders: The folders in which meshes may be.
+
+    Raises:
+        HandDescriptionError: listing every problem found, as :func:`load_hand` does.
+    """
+    log = ProblemLog()
+    folders = (
+        tuple(Path(os.path.abspath(f)) for f in mesh_folders)
+        if mesh_folders is not None
+        else _trusted_mesh_folders()
+    )
+    sidecar = (
+        None
+        if annotations_xml is None
+        else _Sidecar(annotations_name or f"{name} (annotations)", None, annotations_xml)
+    )
+    description = _describe(
+        urdf_xml, name, log, urdf_path=Path(name), package_dirs=folders, sidecar=sidecar
+    )
+    kept, dropped = _without_untrusted_meshes(urdf_xml, folders)
+    return replace(description, urdf_xml=kept, dropped_geometry=dropped)
+
+
+def _trusted_mesh_folders() -> tuple[Path, ...]:
+    """The bundled hands' folder and example-robot-data's share folder (if installed)."""
+    from underact.hands import HANDS_DIR
+
+    return (HANDS_DIR, *_example_robot_data_share())
+
+
+def _without_untrusted_meshes(
+    urdf_xml: bytes, folders: Sequence[Path]
+) -> tuple[bytes, tuple[str, ...]]:
+    """``urdf_xml`` without the geometry whose mesh is outside ``folders``, and what was left out.
+
+    Every URDF ``<mesh>`` is checked, wherever it is; the ``<visual>`` or ``<collision>``
+    holding an untrusted one is removed whole. ``<texture>`` elements are removed. The bytes
+    are returned unchanged when nothing is removed.
+    """
+    root = etree.fromstring(urdf_xml, safe_parser())
+    dropped: list[str] = []
+    removed = False
+    for texture in [e for e in root.iter("texture")]:
+        texture.getparent().remove(texture)
+        removed = True
+    for mesh in [e for e in root.iter("mesh")]:
+        if mesh.getparent() is None or _trusted_mesh(mesh.get("filename", ""), folders):
+            continue
+        holder = next((a for a in mesh.iterancestors() if a.tag in ("visual", "collision")), mesh)
+        link = next((a for a in holder.iterancestors() if a.tag == "link"), None)
+        owner = link.get("name", "?") if link is not None else "?"
+        kind = holder.tag if holder is not mesh else "mesh"
+        dropped.append(f"link {owner!r}: {kind} mesh {mesh.get('filename', '')!r}")
+        parent = holder.getparent()
+        if parent is not None:
+            parent.remove(holder)
+        removed = True
+    if not removed:
+        return urdf_xml, ()
+    data: bytes = etree.tostring(root, xml_declaration=True, encoding="utf-8")
+    return data, tuple(dropped)
+
+
+def _trusted_mesh(filename: str, folders: Sequence[Path]) -> bool:
+    """Whether Pinocchio would find the mesh ``filename`` as a regular file inside ``folders``.
+
+    Resolved as Pinocchio resolves it (``package://`` and ``model://`` URIs and relative
+    paths: the first folder in which ``folder + "/" + path`` exists), then checked: that file,
+    all links followed, must lie inside that folder. Absolute paths, ``file://`` and other
+    schemes are not trusted.
+    """
+    scheme, separator, rest = filename.partition("://")
+    if separator:
+        if scheme not in ("package", "model"):
+            return False
+        relative = rest
+    elif os.path.isabs(filename):
+        return False
+    else:
+        relative = filename
+    if not relative or "\x00" in relative:
+        return False
+    for folder in folders:
+        candidate = f"{folder}/{relative}"
+        if os.path.exists(candidate):
+            real, top = os.path.realpath(candidate), os.path.realpath(folder)
+            return os.path.commonpath([real, top]) == top and os.path.isfile(real)
+    return False

@@ -186,6 +186,11 @@ class HandDescription:
         annotation_path: Path of the sidecar annotations file, if one was used.
         object_xyz: Where the object's centre is placed to make first contact, root frame [m]
             (``<underact:hand object_xyz=...>``); ``None`` lets the grasp choose.
+        annotations_xml: The sidecar's bytes, if one was used (a map file stores them with
+            ``urdf_xml``, so that the hand is rebuilt without opening any file).
+        dropped_geometry: The ``<visual>``/``<collision>`` elements left out of ``urdf_xml``
+            (``link name: mesh file``) because their mesh is not in a trusted folder: a hand
+            rebuilt from a map file (:func:`~underact.description.load_hand_from_text`).
     """
 
     name: str
@@ -202,6 +207,8 @@ class HandDescription:
     annotated: bool
     annotation_path: Path | None = None
     object_xyz: Vector3 | None = None
+    annotations_xml: bytes | None = None
+    dropped_geometry: tuple[str, ...] = ()
 
     def joint(self, name: str) -> UrdfJoint:
         """The URDF joint called ``name``; raises :class:`UnknownNameError` listing valid ones."""
