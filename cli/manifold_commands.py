@@ -217,6 +217,14 @@ def view(args: argparse.Namespace) -> int:
 
         reachable = ReachableMap.load(args.target)
         grasp = reachable.grasp()
+        dropped = grasp.hand.description.dropped_geometry
+        if dropped:
+            more = f" and {len(dropped) - 1} more" if len(dropped) > 1 else ""
+            print(
+                f"underact: note: meshes outside the trusted folders are not drawn: "
+                f"{dropped[0]}{more}",
+                file=sys.stderr,
+            )
         qs = list(map_configurations(reachable))
     else:
         if args.object is None:

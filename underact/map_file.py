@@ -273,6 +273,8 @@ def _open_regular(file: str) -> IO[bytes]:
         raise _Invalid("no such file") from None
     except IsADirectoryError:
         raise _Invalid("is a folder, not a map file") from None
+    except ValueError as exc:  # an embedded NUL
+        raise _Invalid(f"cannot be opened: {exc}") from None
     except OSError as exc:
         raise _Invalid(f"cannot be opened: {exc.strerror or exc}") from None
     mode = os.fstat(fd).st_mode
