@@ -141,7 +141,7 @@ def follow(args: argparse.Namespace) -> int:
 
         if args.map is None:
             raise InvalidArgumentError("--plot needs --map MAPFILE (the map to draw the path on)")
-        plot_path(ReachableMap.load(args.map), tr, args.plot)
+        plot_path(ReachableMap.load(args.map), tr, args.plot, grasp=grasp)
     if args.json:
         _print_json(
             {

@@ -526,6 +526,15 @@ def _add(name: str, data: bytes) -> Callable[[dict[str, bytes]], dict[str, bytes
     return lambda c: {**c, name: data}
 
 
+def _repeat_leaf(contents: dict[str, bytes]) -> dict[str, bytes]:
+    """The last node (a leaf) moved onto another grid neighbour of its parent."""
+    parent = int(array_of(contents["parent.npy"])[-1])
+    grid = array_of(contents["grid.npy"]).copy()
+    steps = np.abs(grid - grid[parent]).sum(axis=1)
+    grid[-1] = grid[next(i for i in range(len(grid) - 1) if steps[i] == 1)]
+    return {**contents, "grid.npy": npy(grid)}
+
+
 def _with_reason(r: Any) -> Any:
     r[1] = 200
     return r
@@ -673,12 +682,22 @@ DAMAGED: list[tuple[str, Callable[..., Path], str]] = [
     ("root moved", _set_value("grid", (0, 0), 1), "node 0 is not the root"),
     ("grid jump", _set_value("grid", (1, 0), 2), "not a stable node and its grid neighbour"),
     ("grid far", _set_value("grid", (1, 0), 1000), "grid has offsets outside -3…3 steps"),
+    ("grid twice", _members_change(_repeat_leaf), "grid visits a node twice"),
     ("reason code", _array_change("reason", _with_reason), "reason code 200"),
     ("friction negative", _set_value("friction", 2, -1.0), "friction of node 2 is -1.0"),
     ("hand not XML", _members_change(_hand(b"<robot")), "the hand it carries is invalid"),
     (
         "hand without links",
         _members_change(_hand(b'<robot name="ihy-pinch"/>')),
+        "the hand it carries is invalid",
+    ),
+    (
+        "hand with line breaks",
+        _members_change(
+            _hand(
+                b'<robot name="ihy-pinch"><link name="a"/><joint name="j&#10;k" type="x"/></robot>'
+            )
+        ),
         "the hand it carries is invalid",
     ),
     (
@@ -880,3 +899,28 @@ def test_csv_quotes_names(pinch: tuple[underact.Grasp, Any, ReachableMap], tmp_p
     k = int(np.flatnonzero(m.stable)[1])
     row = dict(zip(header, rows[k + 1], strict=True))
     assert float(row['alpha.a,"b"']) == m.alpha[k, 0] and row["stable"] == "True"
+
+
+def test_follow_draws_its_path_on_a_version_1_map(
+    pinch: tuple[underact.Grasp, Any, ReachableMap],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``follow --map`` draws with the grasp it followed: the map's hand is not needed."""
+    path = write_version_1(pinch[2], tmp_path / "old.npz")
+    out = tmp_path / "path.png"
+    code, _, err = run(
+        capsys,
+        "follow",
+        "ihy-pinch",
+        "--object",
+        OBJECT,
+        "--path",
+        "0,0; 1,-1",
+        "--map",
+        str(path),
+        "--plot",
+        str(out),
+    )
+    assert code == 0, err
+    assert out.stat().st_size > 1000

@@ -141,8 +141,8 @@ class HandText:
             more = len(exc.problems) - 1
             extra = f" (and {more} more problem{'s' * (more > 1)})" if more else ""
             raise MapFileError(
-                f"map file {self.origin!r}: the hand it carries is invalid: {exc.problems[0]}"
-                f"{extra}"
+                f"map file {self.origin!r}: the hand it carries is invalid: "
+                f"{_one_line(str(exc.problems[0]))}{extra}"
             ) from None
 
 
@@ -228,14 +228,15 @@ def _encode_arrays(arrays: Mapping[str, NDArray[Any]], table: list[str]) -> dict
         value = np.asarray(arrays[name])
         if name == "reason":
             codes = {reason: k + 1 for k, reason in enumerate(table)} | {"": 0}
-            unknown = sorted({str(r) for r in value.reshape(-1) if str(r) not in codes})
+            found, inverse = np.unique(value.astype(str), return_inverse=True)
+            unknown = [str(r) for r in found if str(r) not in codes]
             if unknown:
                 raise _Invalid(
-                    f"reason {unknown[0]!r} is not a rejection reason; allowed: "
+                    f"reason {_show(unknown[0])} is not a rejection reason; allowed: "
                     + ", ".join(repr(r) for r in ["", *table])
                 )
-            out[name] = np.array([codes[str(r)] for r in value.reshape(-1)], dtype=np.uint8)
-            out[name] = out[name].reshape(value.shape)
+            lookup = np.array([codes[str(r)] for r in found], dtype=np.uint8)
+            out[name] = lookup[inverse].reshape(value.shape)
         elif dtype == "<i8":
             if value.dtype.kind not in "iu":
                 raise _Invalid(f"{name} has dtype {value.dtype}; allowed: integers")
@@ -819,8 +820,18 @@ def _check_values(arrays: Mapping[str, NDArray[Any]], layout: _Layout) -> None:
         raise _Invalid(
             f"node {j} and its parent {int(parent[j])} are not a stable node and its grid neighbour"
         )
-    if np.unique(grid, axis=0).shape[0] != n:
+    if _distinct_rows(grid, layout.grid_low, layout.grid_high) != n:
         raise _Invalid("grid visits a node twice; allowed: each grid node once")
+
+
+def _distinct_rows(grid: NDArray[np.int64], low: int, high: int) -> int:
+    """How many distinct rows ``grid`` (offsets within ``low…high``) has: one integer key per
+    row when they fit in 62 bits (a sort of ``N`` numbers), else rows compared whole."""
+    span = high - low + 1
+    if span ** grid.shape[1] < 1 << 62:
+        weights = span ** np.arange(grid.shape[1], dtype=np.int64)
+        return int(np.unique((grid - low) @ weights).size)
+    return int(np.unique(grid, axis=0).shape[0])
 
 
 def _decode_reasons(codes: NDArray[Any], table: Sequence[str]) -> NDArray[np.str_]:
@@ -891,7 +902,7 @@ def rebuild_grasp(meta: Mapping[str, Any], hand: HandText | None, *, nq: int, so
         obj = ObjectShape(o["kind"], float(o["radius"]), float(o.get("length", 0.0)))
         grasp = Grasp(model, obj, [c["type"] for c in contacts], pads=[c["pad"] for c in contacts])
     except UnderactError as exc:
-        raise MapFileError(f"{where}: its grasp cannot be rebuilt: {_clip(str(exc))}") from None
+        raise MapFileError(f"{where}: its grasp cannot be rebuilt: {_one_line(str(exc))}") from None
     checks = (
         ("coordinates", grasp.labels, meta.get("coordinates")),
         ("tendons", [t.label for t in grasp.tendons], meta.get("tendons")),
@@ -919,8 +930,21 @@ def _show(value: Any) -> str:
 
 def _clip(text: str, limit: int = 80) -> str:
     """``text`` on one line, at most ``limit`` characters."""
-    text = text.replace("\n", "\\n").replace("\r", "\\r")
+    text = _one_line(text)
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+#: Control characters, written as escapes so that a message stays one line of plain text.
+_CONTROLS = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7F)} | {
+    ord("\n"): "\\n",
+    ord("\r"): "\\r",
+    ord("\t"): "\\t",
+}
+
+
+def _one_line(text: str) -> str:
+    """``text`` with its control characters escaped."""
+    return text.translate(_CONTROLS)
 
 
 def _mb(n: int) -> str:
