@@ -410,14 +410,14 @@ def _without_untrusted_meshes(
 def _trusted_mesh(filename: str, folders: Sequence[Path]) -> bool:
     """Whether Pinocchio would find the mesh ``filename`` as a regular file inside ``folders``.
 
-    Resolved as Pinocchio resolves it (``package://`` and ``model://`` URIs and relative
-    paths: the first folder in which ``folder + "/" + path`` exists), then checked: that file,
-    all links followed, must lie inside that folder. Absolute paths, ``file://`` and other
-    schemes are not trusted.
+    Resolved as Pinocchio resolves it (``package://`` URIs and relative paths: the first folder
+    in which ``folder + "/" + path`` exists; the trusted folders come first in its search),
+    then checked: that file, all links followed, must lie inside that folder. Absolute paths,
+    ``file://`` and other schemes are not trusted.
     """
     scheme, separator, rest = filename.partition("://")
     if separator:
-        if scheme not in ("package", "model"):
+        if scheme != "package":
             return False
         relative = rest
     elif os.path.isabs(filename):
