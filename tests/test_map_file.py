@@ -882,6 +882,7 @@ def test_save_refuses_what_would_not_read_back(
         (replace(m, reason=np.where(m.reason == "", "nice", m.reason)), "reason 'nice'"),
         (replace(m, q=m.q[:, :-1]), "member 'q.npy' has shape"),
         (replace(m, hand_text=None), "carries no hand description"),
+        (replace(m, meta={**m.meta, "extra": np.zeros(2)}), "the meta is not JSON data"),
     ):
         with pytest.raises(MapFileError, match="not written") as caught:
             broken.save(tmp_path / "m.npz")
@@ -924,3 +925,11 @@ def test_follow_draws_its_path_on_a_version_1_map(
     )
     assert code == 0, err
     assert out.stat().st_size > 1000
+
+
+def test_a_map_without_clearance_saves_it_as_nan(
+    pinch: tuple[underact.Grasp, Any, ReachableMap], tmp_path: Path
+) -> None:
+    _, _, m = pinch
+    back = ReachableMap.load(replace(m, clearance=np.zeros(0)).save(tmp_path / "m.npz"))
+    assert back.clearance.shape == m.friction.shape and np.isnan(back.clearance).all()

@@ -233,7 +233,10 @@ class ReachableMap:
             "friction": self.friction,
             "margin": self.margin,
             "min_normal": self.min_normal,
-            "clearance": self.clearance,
+            # no clearance recorded (a map built by hand): NaN, as without collision geometry
+            "clearance": self.clearance
+            if self.clearance.size
+            else np.full(self.grid.shape[0], np.nan),
             "parent": self.parent,
             "reason": self.reason,
         }

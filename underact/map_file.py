@@ -195,7 +195,10 @@ def write_map(
     try:
         table = list(reasons)
         full = {**meta, "format": MAP_FORMAT, "version": MAP_FORMAT_VERSION, "reasons": table}
-        text = json.dumps(full).encode("utf-8")
+        try:
+            text = json.dumps(full).encode("utf-8")
+        except (TypeError, ValueError) as exc:
+            raise _Invalid(f"the meta is not JSON data ({_one_line(str(exc))})") from None
         if len(text) > MAX_META_BYTES:
             raise _Invalid(f"the meta is {len(text):,} bytes; allowed: ≤ {MAX_META_BYTES:,}")
         for name, data in (
