@@ -535,6 +535,14 @@ def _repeat_leaf(contents: dict[str, bytes]) -> dict[str, bytes]:
     return {**contents, "grid.npy": npy(grid)}
 
 
+def _add_q(data: bytes) -> Callable[[dict[str, bytes]], dict[str, bytes]]:
+    return lambda c: {**c, "q.npy": data}
+
+
+def _npy_header(text: bytes) -> bytes:
+    return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(text) + 1) + text + b"\n"
+
+
 def _with_reason(r: Any) -> Any:
     r[1] = 200
     return r
@@ -673,6 +681,17 @@ DAMAGED: list[tuple[str, Callable[..., Path], str]] = [
         "'q.npy' has dtype '>f8'; allowed: '<f8' (float64)",
     ),
     ("Fortran order", _array_change("q", np.asfortranarray), "Fortran order"),
+    (
+        "huge .npy header",
+        _members_change(_add_q(b"\x93NUMPY\x01\x00" + struct.pack("<H", 60_000) + b" " * 60_000)),
+        "'q.npy' has a .npy header of 60,000 bytes; allowed: at most 10,000",
+    ),
+    (
+        "code in a .npy header",
+        _members_change(_add_q(_npy_header(b"{'descr': __import__('os').getcwd(), 'shape': ()}"))),
+        "'q.npy' is not a readable .npy array",
+    ),
+    ("not .npy at all", _members_change(_add_q(b"PK\x03\x04 nested")), "'q.npy' is not a .npy"),
     ("inf in q", _set_value("q", (0, 0), np.inf), "q of node 0 is not finite"),
     ("NaN in a stable q", _set_value("q", (0, slice(None)), np.nan), "q of node 0 is not finite"),
     ("NaN alpha0", _set_value("alpha0", 0, np.nan), "alpha0 is not finite"),

@@ -18,6 +18,7 @@ name their hand by path) are read for their numbers; their grasp is not rebuilt.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -89,6 +90,7 @@ _END_RECORD_SIZE = 22
 _ZIP64_LOCATOR = b"PK\x06\x07"
 _MAX_DIRECTORY_BYTES = MAX_MEMBERS * (46 + 2 * 1024)
 _READ_CHUNK = 1 << 20
+_MAX_NPY_HEADER = 10_000
 _REBUILD = "rebuild it with `underact map HAND --object SHAPE ... --out FILE.npz`"
 
 
@@ -297,9 +299,9 @@ def _read(f: IO[bytes], file: str, reasons: set[str]) -> MapContents:
     try:
         archive = zipfile.ZipFile(f)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as exc:
-        raise _Invalid(f"is not a readable zip archive ({exc}); truncated or damaged?") from None
+        raise _Invalid(f"is not a readable zip archive ({_clip(str(exc), 200)})") from None
     except (struct.error, NotImplementedError, KeyError, IndexError, UnicodeError) as exc:
-        raise _Invalid(f"is not a readable zip archive ({exc}); truncated or damaged?") from None
+        raise _Invalid(f"is not a readable zip archive ({_clip(str(exc), 200)})") from None
     with archive:
         infos = _members(archive)
         _check_budget(infos, size)
@@ -439,22 +441,37 @@ def _header(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> _Header:
     """Read a member's ``.npy`` header (no data): C order, no object dtype, and a declared
     size that is exactly the header and the data it describes."""
     name = info.filename[: -len(".npy")]
+    shown = repr(name + ".npy")
     try:
         with archive.open(info) as member:
-            major, _ = np.lib.format.read_magic(member)
-            if major == 1:
-                shape, fortran, dtype = np.lib.format.read_array_header_1_0(member)
-            elif major == 2:
-                shape, fortran, dtype = np.lib.format.read_array_header_2_0(member)
-            else:
-                raise _Invalid(f"member {name + '.npy'!r} has .npy version {major}; allowed: 1, 2")
-            offset = member.tell()
+            magic = member.read(8)
+            if len(magic) < 8 or magic[:6] != b"\x93NUMPY" or magic[6] not in (1, 2):
+                raise _Invalid(f"member {shown} is not a .npy array (version 1 or 2)")
+            length_bytes = member.read(2 if magic[6] == 1 else 4)
+            length = int.from_bytes(length_bytes, "little")
+            if length > _MAX_NPY_HEADER:
+                raise _Invalid(
+                    f"member {shown} has a .npy header of {length:,} bytes; allowed: at most "
+                    f"{_MAX_NPY_HEADER:,}"
+                )
+            header_bytes = member.read(length)
+            # numpy's own header parser (ast.literal_eval of a dict), on these bytes only
+            buffer = io.BytesIO(length_bytes + header_bytes)
+            read = (
+                np.lib.format.read_array_header_1_0
+                if magic[6] == 1
+                else np.lib.format.read_array_header_2_0
+            )
+            shape, fortran, dtype = read(buffer, max_header_size=_MAX_NPY_HEADER)
+            offset = len(magic) + len(length_bytes) + len(header_bytes)
     except _Invalid:
         raise
     except (ValueError, TypeError, SyntaxError, EOFError, OSError, RuntimeError) as exc:
-        raise _Invalid(f"member {name + '.npy'!r} is not a readable .npy array ({exc})") from None
+        raise _Invalid(
+            f"member {shown} is not a readable .npy array ({_clip(str(exc), 200)})"
+        ) from None
     except (zipfile.BadZipFile, zlib.error, NotImplementedError) as exc:
-        raise _Invalid(f"member {name + '.npy'!r} is damaged ({exc})") from None
+        raise _Invalid(f"member {shown} is damaged ({_clip(str(exc), 200)})") from None
     if dtype.hasobject or dtype.kind in "OV":
         raise _Invalid(
             f"member {name + '.npy'!r} holds Python objects (dtype {dtype.str!r}); a map holds "
@@ -491,7 +508,8 @@ def _read_data(archive: zipfile.ZipFile, info: zipfile.ZipInfo, header: _Header)
             if got == total:
                 member.read(1)  # to the end: the CRC is checked there
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError) as exc:
-        raise _Invalid(f"member {header.name + '.npy'!r} is damaged ({exc})") from None
+        shown = repr(header.name + ".npy")
+        raise _Invalid(f"member {shown} is damaged ({_clip(str(exc), 200)})") from None
     if got != total:
         raise _Invalid(
             f"member {header.name + '.npy'!r} ends after {got:,} of {total:,} bytes: truncated"
