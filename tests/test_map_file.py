@@ -477,12 +477,11 @@ def _members_change(change: Callable[[dict[str, bytes]], dict[str, bytes]]) -> C
 
 
 def _raw(data: Callable[[bytes], bytes]) -> Callable[..., Path]:
-    def build(tmp: Path, contents: dict[str, bytes], good: Path) -> Path:
+    def build(tmp: Path, contents: dict[str, bytes]) -> Path:
         path = tmp / "raw.npz"
-        path.write_bytes(data(good.read_bytes()))
+        path.write_bytes(data(write_zip(tmp / "source.npz", contents).read_bytes()))
         return path
 
-    build.raw = True  # type: ignore[attr-defined]
     return build
 
 
@@ -740,7 +739,7 @@ def test_each_damaged_form_is_one_line(
     good: Path, tmp_path: Path, build: Callable[..., Path], message: str
 ) -> None:
     contents = members(good)
-    path = build(tmp_path, contents, good) if hasattr(build, "raw") else build(tmp_path, contents)
+    path = build(tmp_path, contents)
     tracemalloc.start()
     try:
         with pytest.raises(MapFileError) as caught:
@@ -855,7 +854,7 @@ def test_the_cli_answers_a_damaged_map_with_one_line(
 ) -> None:
     build = next(d[1] for d in DAMAGED if d[0] == name)
     contents = members(good)
-    bad = build(tmp_path, contents, good) if hasattr(build, "raw") else build(tmp_path, contents)
+    bad = build(tmp_path, contents)
     before = sorted(p.name for p in tmp_path.iterdir())
     for argv in (
         ["view", str(bad), "--html", str(tmp_path / "x.html")],
