@@ -353,7 +353,7 @@ def load_hand_from_text(
     folders = (
         tuple(Path(os.path.abspath(f)) for f in mesh_folders)
         if mesh_folders is not None
-        else _trusted_mesh_folders()
+        else _map_mesh_folders()
     )
     sidecar = (
         None
@@ -367,8 +367,9 @@ def load_hand_from_text(
     return replace(description, urdf_xml=kept, dropped_geometry=dropped)
 
 
-def _trusted_mesh_folders() -> tuple[Path, ...]:
-    """The bundled hands' folder and example-robot-data's share folder (if installed)."""
+def _map_mesh_folders() -> tuple[Path, ...]:
+    """Where the meshes of a hand given as text (a map's) may be: the bundled hands' folder
+    and example-robot-data's share folder (if installed)."""
     from underact.hands import HANDS_DIR
 
     return (HANDS_DIR, *_example_robot_data_share())
