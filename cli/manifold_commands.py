@@ -165,7 +165,7 @@ def follow(args: argparse.Namespace) -> int:
     if reachable is not None:
         from underact.viz.figures import plot_path
 
-        plot_path(reachable, tr, args.plot)
+        plot_path(reachable, tr, args.plot, grasp=grasp)
     if args.json:
         print_json(
             {
@@ -241,6 +241,14 @@ def view(args: argparse.Namespace) -> int:
 
         reachable = ReachableMap.load(args.target)
         grasp = reachable.grasp()
+        dropped = grasp.hand.description.dropped_geometry
+        if dropped:
+            more = f" and {len(dropped) - 1} more" if len(dropped) > 1 else ""
+            print(
+                f"underact: note: meshes outside the trusted folders are not drawn: "
+                f"{dropped[0]}{more}",
+                file=sys.stderr,
+            )
         qs = list(map_configurations(reachable))
     else:
         if args.object is None:
