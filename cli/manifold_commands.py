@@ -114,6 +114,11 @@ def map(args: argparse.Namespace) -> int:
         f"nodes (step {step * 1e3:.4g} mm) in {summary['seconds']:.3g} s "
         f"({summary['nodes_per_second'] or 0:.4g} nodes/s)"
     )
+    if not summary["complete"]:
+        out.print(
+            f"[yellow]incomplete:[/yellow] stopped at --max-nodes {args.max_nodes}; nodes the "
+            "search would visit next are left out (a larger --max-nodes maps them)"
+        )
     if n["rejected"]:
         out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
     for name, ext in summary["extents"].items():

@@ -67,3 +67,16 @@ def test_bad_manifold_arguments(
     assert (
         err.startswith("underact: error:") and message in err and len(err.strip().splitlines()) == 1
     )
+
+
+def test_a_map_stopped_at_max_nodes_says_it_is_incomplete(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, out, err = run(capsys, "map", *BASE, "--step", "1mm", "--max-nodes", "5", "--json")
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["complete"] is False and summary["nodes"]["visited"] == 5
+    code, out, _ = run(capsys, "map", *BASE, "--step", "1mm", "--max-nodes", "5")
+    assert "incomplete: stopped at --max-nodes 5" in out
+    code, out, _ = run(capsys, "map", *BASE, "--step", "2mm", "--alpha-range", "-2mm,2mm", "--json")
+    assert json.loads(out)["complete"] is True

@@ -159,6 +159,7 @@ class ReachableMap:
                 "rejected": self.rejected_by_reason(),
                 "fingers_interpenetrating": int(np.sum(self.clearance[ok] < 0.0)),
             },
+            "complete": self.complete,
             "extents": {},
             "seconds": float(self.meta.get("seconds", 0.0)),
         }
@@ -183,6 +184,12 @@ class ReachableMap:
         }
         out["units"] = {"length": "m", "angle": "rad", "area": "m²", "seconds": "s"}
         return out
+
+    @property
+    def complete(self) -> bool:
+        """Whether the search visited every node it reached (``False``: stopped at
+        ``max_nodes``; maps written before this was recorded count as complete)."""
+        return bool(self.meta.get("complete", True))
 
     def area(self) -> float:
         """Area [m²] of the x–y projection of the mesh (planar two-tendon maps; else 0)."""
@@ -583,7 +590,8 @@ def map_manifold(
         step: Grid step ``h`` [m].
         max_friction: Reject nodes whose friction cost exceeds this coefficient.
         alpha_range: Bounds on every tendon's offset from the origin [m].
-        max_nodes: Stop after visiting this many nodes.
+        max_nodes: Stop after visiting this many nodes; the map then records
+            ``complete = False`` (:attr:`ReachableMap.complete`).
         settings: Solver settings.
         progress: Called as ``progress(visited, queued)`` after every level of the search.
         meta: Extra self-description for the saved map.
@@ -624,7 +632,8 @@ def map_manifold(
         frontier.append((origin, 0, root.q, first.dq_dalpha))
     # (q, ∂q/∂α) of the stable nodes of the level before the frontier, for the predictor
     previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
-    while frontier and len(table) < max_nodes:
+    complete = True  # until a node the search would visit is left out for max_nodes
+    while frontier:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
         which: list[tuple[int, int, int]] = []  # (frontier entry, tendon, sign) per candidate
@@ -635,11 +644,10 @@ def map_manifold(
                     n = list(cell)
                     n[i] += sign
                     nb = tuple(n)
-                    if (
-                        nb in seen
-                        or not lo_k <= nb[i] <= hi_k
-                        or len(table) + len(cells) >= max_nodes
-                    ):
+                    if nb in seen or not lo_k <= nb[i] <= hi_k:
+                        continue
+                    if len(table) + len(cells) >= max_nodes:
+                        complete = False
                         continue
                     seen.add(nb)
                     cells.append(nb)
@@ -647,6 +655,8 @@ def map_manifold(
                     which.append((f, i, sign))
                     n[i] -= 2 * sign
                     behind.append(previous.get(tuple(n)))
+        if not cells:
+            break
         guesses = _predict(grasp, frontier, which, behind, step)
         problems = [
             build_equilibrium(
@@ -688,6 +698,7 @@ def map_manifold(
             "max_nodes": max_nodes,
             "solver": settings.__dict__,
         },
+        "complete": complete,
         "versions": package_versions(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "seconds": seconds,

@@ -626,6 +626,8 @@ def _check_meta(meta: Mapping[str, Any], reasons: set[str], version: int) -> _La
     _mapping(_key(meta, "versions"), "versions")
     _mapping(_key(meta, "units"), "units")
     _number(_key(meta, "seconds"), "seconds", 0.0, math.inf, "s")
+    if not isinstance(meta.get("complete", True), bool):
+        raise _Invalid(f"meta 'complete' is {_show(meta['complete'])}; allowed: true, false")
     spatial = motion == "spatial"
     nq = contact_rows = None
     n_c = len(coordinates)
