@@ -17,7 +17,7 @@ $(BIN)/python:
 PIP_INSTALL := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet -e
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(PIP_INSTALL) ".[viz,xacro]"
+	$(PIP_INSTALL) ".[viz,xacro,sweep]"
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python

@@ -177,6 +177,56 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE", help="write the path figure (.png or .svg)")
     p.set_defaults(run=_run, command_module="manifold_commands", command_name="follow")
 
+    p = sub.add_parser(
+        "sweep",
+        help="a design study on Dask: report and map each variant of a hand, one row each",
+        epilog=EPILOG
+        + """
+NAME is object.diameter, squeeze, or ELEMENT.NAME.ATTRIBUTE of an annotation, e.g.
+spring.f1_proximal.stiffness, pulley.f1_tendon.f1_distal.radius, flexure.f1_distal.length;
+a * in a name applies the value to every match (spring.f*_proximal.stiffness). Values take units.
+""",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    grasp_args(p)
+    p.add_argument(
+        "--vary",
+        required=True,
+        action="append",
+        metavar="NAME=LO:HI:N",
+        help="a varied parameter: N values from LO to HI (NAME=LO:HI with --samples); repeat",
+    )
+    p.add_argument(
+        "--samples", type=int, metavar="N", help="N Latin-hypercube designs instead of the grid"
+    )
+    p.add_argument("--seed", type=int, metavar="S", help="seed of the Latin hypercube (0)")
+    p.add_argument("--map-step", default="0.5mm", metavar="LENGTH", help="map grid step (0.5mm)")
+    p.add_argument(
+        "--alpha-range",
+        default="-20mm,20mm",
+        metavar="LO,HI",
+        help="bounds on each tendon's change from the initial grasp (-20mm,20mm)",
+    )
+    p.add_argument(
+        "--max-nodes", type=int, default=100_000, metavar="N", help="largest map (100000)"
+    )
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (one per core)")
+    p.add_argument(
+        "--scheduler", metavar="tcp://HOST:PORT", help="submit to this Dask scheduler instead"
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.parquet|FILE.csv",
+        help="the rows (resumable: designs already in it are skipped)",
+    )
+    p.add_argument("--plot", metavar="FILE", help="a metric against the varied parameters")
+    p.add_argument("--plot-metric", metavar="COLUMN", help="the metric to draw (workspace_area)")
+    p.add_argument(
+        "--plot-axes", metavar="NAME[,NAME]", help="the one or two parameters to draw against"
+    )
+    p.set_defaults(run=_run, command_module="sweep_commands", command_name="sweep")
+
     p = sub.add_parser("plot", help="draw a saved map (paper Fig. 12)")
     p.add_argument("mapfile", metavar="MAPFILE", help="a map written by `underact map --out`")
     p.add_argument("--out", metavar="FILE", help="figure file (.png or .svg; default MAPFILE.png)")

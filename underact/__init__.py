@@ -49,6 +49,8 @@ _EXPORTS = {
     "DesignRules": "underact.analysis.design_rules",
     "build_report": "underact.report",
     "Report": "underact.report",
+    "sweep": "underact.sweeping",
+    "SweepResult": "underact.sweeping",
 }
 
 __all__ = [
@@ -71,6 +73,7 @@ __all__ = [
     "SensitivityUndefined",
     "SolverSettings",
     "Stability",
+    "SweepResult",
     "UnderactError",
     "UnknownNameError",
     "analyse_sensitivity",
@@ -83,6 +86,7 @@ __all__ = [
     "mobility",
     "parse_object",
     "solve_equilibrium",
+    "sweep",
 ]
 
 if TYPE_CHECKING:
@@ -112,6 +116,7 @@ if TYPE_CHECKING:
     from underact.model import HandModel
     from underact.objects import ObjectShape, parse_object
     from underact.report import Report, build_report
+    from underact.sweeping import SweepResult, sweep
 
 
 def __getattr__(name: str) -> Any:

@@ -1,0 +1,435 @@
+"""Design sweeps: addresses, designs, rows against the single-design API, Dask clusters.
+
+The clusters are real: a ``LocalCluster`` of two worker processes (through ``underact.sweep()``
+and through the CLI), and a separate ``dask scheduler`` + ``dask worker`` on 127.0.0.1. Maps
+are coarse (1 mm step, ±6 mm of tendon travel) to keep the suite fast.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import underact
+from underact.errors import InvalidArgumentError
+from underact.grasping import initial_grasp
+from underact.hands import resolve_hand
+from underact.manifold import map_manifold
+
+pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+from underact.sweeping import (
+    SweepFileError,
+    annotation_root,
+    apply_design,
+    dask_client,
+    designs,
+    parse_variation,
+    plot_sweep,
+    read_rows,
+    sweep,
+    write_rows,
+)
+
+HAND = "ihy-pinch"
+OBJECT = "cylinder:diameter=25mm"
+FAST = {"map_step": 0.001, "alpha_range": (-0.006, 0.006)}
+STIFFNESS = "spring.f*_proximal.stiffness"
+#: Two designs that grasp and one (a 300 mm cylinder) that cannot.
+VARY_SMALL = [f"{STIFFNESS}=30mN*m/rad:44mN*m/rad:2"]
+
+
+@pytest.fixture(scope="module")
+def hand() -> underact.HandModel:
+    return underact.load_hand(HAND)
+
+
+# ---------------------------------------------------------------------- addresses
+def test_addresses_resolve_with_units_and_globs(hand: underact.HandModel) -> None:
+    v = parse_variation(f"{STIFFNESS}=20mN*m/rad:60mN*m/rad:5", hand)
+    assert (v.dimension, v.lo, v.hi, v.count) == ("rotational_stiffness", 0.02, 0.06, 5)
+    assert v.grid() == pytest.approx([0.02, 0.03, 0.04, 0.05, 0.06])
+    r = parse_variation("pulley.f1_tendon.f1_distal.radius=3mm:5mm:3", hand)
+    assert (r.dimension, r.lo, r.hi) == ("length", 0.003, 0.005)
+    assert parse_variation("flexure.f1_distal.length=8mm:16mm:2", hand).dimension == "length"
+    assert parse_variation("flexure.f*_distal.EI=1N*mm^2:2N*mm^2:2", hand).lo == 1e-6
+    assert parse_variation("object.diameter=20mm:30mm:3", hand).dimension == "length"
+    assert parse_variation("squeeze=1mm:3mm:3", hand).hi == 0.003
+
+
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("spring.f3_proximal.stiffness=1:2:2", "springs: f1_proximal, f2_proximal"),
+        ("spring.f1_proximal.damping=1:2:2", "numeric attributes: rest, stiffness"),
+        ("sprung.f1.stiffness=1:2:2", "elements: flexure, hand, pad, pulley, spring, tendon"),
+        ("pulley.f1_tendon.radius=1:2:2", "pulleys: f1_tendon.f1_proximal"),
+        ("xacro.finger_length=40mm:60mm:3", "xacro arguments cannot be varied yet"),
+        ("object.length=1:2:2", "only object.diameter"),
+        ("pad.f1_pad.normal=1:2:2", "numeric attributes: length, radius, width"),
+        ("spring.f1_proximal.stiffness=1mm:2mm:2", "not a rotational stiffness unit"),
+        ("spring.f1_proximal.stiffness=2:1:2", "LO must not exceed HI"),
+        ("spring.f1_proximal.stiffness=1:2", "expected NAME=LO:HI:N"),
+        ("spring.f1_proximal.stiffness=1:2:0", "whole number of values"),
+        ("spring.f1_proximal.stiffness", "expected NAME=LO:HI:N"),
+        ("spring.f1;rm.stiffness=1:2:2", "an address is"),
+    ],
+)
+def test_bad_addresses_refused_listing_what_exists(
+    hand: underact.HandModel, text: str, says: str
+) -> None:
+    with pytest.raises(InvalidArgumentError) as info:
+        parse_variation(text, hand, what="--vary")
+    message = str(info.value)
+    assert says in message and message.startswith("--vary") and "\n" not in message
+
+
+def test_a_glob_sets_every_match_exactly(hand: underact.HandModel) -> None:
+    urdf, sidecar = apply_design(hand.description.urdf_xml, None, {STIFFNESS: 0.0301})
+    assert sidecar is None
+    root = annotation_root(urdf, None)
+    ns = "{urn:underact:hand:1}"
+    springs = {e.get("joint"): e.get("stiffness") for e in root.iter(f"{ns}spring")}
+    assert springs == {"f1_proximal": "0.0301", "f2_proximal": "0.0301"}
+    flexures = [e.get("stiffness") for e in root.iter(f"{ns}flexure")]
+    assert flexures == ["0.195", "0.195"]  # untouched
+
+
+def test_grid_and_latin_hypercube(hand: underact.HandModel) -> None:
+    a = parse_variation(f"{STIFFNESS}=20mN*m/rad:60mN*m/rad:3", hand)
+    b = parse_variation("squeeze=1mm:3mm:2", hand)
+    grid = designs([a, b])
+    assert len(grid) == 6 and grid[0] == (0.02, 0.001) and grid[-1] == (0.06, 0.003)
+    la = parse_variation(f"{STIFFNESS}=20mN*m/rad:60mN*m/rad", hand, sampled=True)
+    lb = parse_variation("squeeze=1mm:3mm", hand, sampled=True)
+    drawn = np.array(designs([la, lb], samples=8, seed=3))
+    assert drawn.shape == (8, 2)
+    assert np.array_equal(drawn, np.array(designs([la, lb], samples=8, seed=3)))
+    assert not np.array_equal(drawn, np.array(designs([la, lb], samples=8, seed=4)))
+    # a Latin hypercube: one draw in each of the 8 strata of every parameter
+    for column, (lo, hi) in zip(drawn.T, ((0.02, 0.06), (0.001, 0.003)), strict=True):
+        strata = np.floor((column - lo) / (hi - lo) * 8).astype(int)
+        assert sorted(strata) == list(range(8))
+    with pytest.raises(InvalidArgumentError, match="at most"):
+        designs(
+            [parse_variation(f"{STIFFNESS}=1:2:1000", hand)] * 1
+            + [parse_variation("squeeze=1mm:3mm:1000", hand)]
+        )
+    with pytest.raises(InvalidArgumentError, match="varied twice"):
+        designs([a, a])
+
+
+# ---------------------------------------------------------------------- rows
+def _design_alone(stiffness: float, tmp: Path) -> dict[str, Any]:
+    """The design built independently: the URDF edited as text, then the single-design API."""
+    text = resolve_hand(HAND).read_text(encoding="utf-8")
+    old = 'rest="0" stiffness="0.044"'
+    assert text.count(old) == 2
+    path = tmp / f"edited-{stiffness!r}.urdf"
+    path.write_text(text.replace(old, f'rest="0" stiffness="{stiffness!r}"'), encoding="utf-8")
+    hand = underact.load_hand(path)
+    grasp = underact.Grasp(hand, underact.parse_object(OBJECT), "rolling")
+    report = underact.build_report(grasp, squeeze=0.002, rules=False)
+    fresh = underact.Grasp(hand, underact.parse_object(OBJECT), "rolling")
+    root = initial_grasp(fresh, squeeze=0.002).equilibrium  # as `underact map` does
+    reachable = map_manifold(fresh, root, step=FAST["map_step"], alpha_range=FAST["alpha_range"])
+    summary = reachable.summary()
+    return {
+        "stable": report.stability.stable,
+        "friction_cost": report.stability.friction_cost,
+        "C.x.fx": report.sensitivity.compliance.entry("x", "fx"),
+        "M.y.f1_tendon": report.sensitivity.mobility.entry("y", "f1_tendon"),
+        "nodes_stable": summary["nodes"]["stable"],
+        "nodes_possible": summary["nodes"]["stable"] - summary["nodes"]["fingers_interpenetrating"],
+        "workspace_area": reachable.area(),
+        "x_max": summary["extents"]["x"]["max"],
+        "friction_max": summary["friction_cost"]["max"],
+    }
+
+
+def _assert_rows_match_designs_alone(rows: list[dict[str, Any]], tmp: Path) -> None:
+    for row in rows:
+        if row["error"]:
+            continue
+        alone = _design_alone(row[STIFFNESS], tmp)
+        for key, value in alone.items():
+            assert row[key] == pytest.approx(value, rel=1e-9, abs=1e-15), key
+        assert row["equilibrium_status"] == "converged" and row["error_type"] == ""
+        assert row["workspace_area"] > 0
+
+
+def test_local_cluster_rows_equal_each_design_alone(tmp_path: Path) -> None:
+    out = tmp_path / "sweep.parquet"
+    seen: list[Any] = []
+    result = sweep(
+        HAND,
+        OBJECT,
+        [*VARY_SMALL, "object.diameter=25mm:300mm:2"],
+        workers=2,
+        out=out,
+        progress=seen.append,
+        **FAST,
+    )
+    assert result.workers == 2 and result.computed == 4 and len(result.rows) == 4
+    assert [p.done for p in seen] == [1, 2, 3, 4] and seen[-1].total == 4
+    failed = [r for r in result.rows if r["error"]]
+    assert len(failed) == 2 and all(r["object.diameter"] == 0.3 for r in failed)
+    assert result.failed == 2 and seen[-1].failed == 2
+    assert all("\n" not in r["error"] and r["error_type"] for r in failed)
+    _assert_rows_match_designs_alone(result.rows, tmp_path)
+    # the file: same rows, SI units in its metadata
+    rows, meta = read_rows(out)
+    assert len(rows) == 4 and meta["units"]["workspace_area"] == "m²"
+    assert meta["units"][STIFFNESS] == "N·m/rad" and meta["units"]["C.x.fx"] == "m/N"
+    import pyarrow.parquet as pq
+
+    schema = pq.read_schema(out)
+    assert schema.field("object.diameter").metadata == {b"unit": b"m"}
+    assert json.loads(schema.metadata[b"underact.sweep"])["setup"]["hand"] == HAND
+    for a, b in zip(rows, result.rows, strict=True):
+        assert a["workspace_area"] == b["workspace_area"] or math.isnan(b["workspace_area"])
+    # re-running computes nothing and starts no cluster
+    again = sweep(HAND, OBJECT, [*VARY_SMALL, "object.diameter=25mm:300mm:2"], out=out, **FAST)
+    assert (again.computed, again.skipped, again.workers) == (0, 4, 0)
+    # another setup in the same file is refused
+    with pytest.raises(SweepFileError, match="map_step"):
+        sweep(HAND, OBJECT, VARY_SMALL, out=out, map_step=0.002)
+
+
+def test_blas_pinned_to_one_thread_in_local_workers(monkeypatch: pytest.MonkeyPatch) -> None:
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+
+    def threads() -> list[int]:
+        import numpy  # noqa: F401 - load BLAS
+
+        return [i["num_threads"] for i in threadpoolctl.threadpool_info()]
+
+    with dask_client(workers=1) as client:
+        seen = client.run(threads)
+    assert seen and all(t == [1] * len(t) and t for t in seen.values())
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "2"  # this process's setting restored
+
+
+def test_a_killed_worker_loses_no_design(tmp_path: Path) -> None:
+    vary = [f"{STIFFNESS}=30mN*m/rad:50mN*m/rad:6"]
+    killed: list[int] = []
+    with dask_client(workers=2) as client:
+        address = client.scheduler.address
+
+        def kill_a_busy_worker(progress: Any) -> None:
+            if killed:
+                return
+            busy = [w for w, keys in client.processing().items() if keys]
+            pids = client.run(os.getpid, workers=busy[:1])
+            pid = next(iter(pids.values()))
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+        result = sweep(HAND, OBJECT, vary, scheduler=address, progress=kill_a_busy_worker, **FAST)
+    assert killed
+    assert len(result.rows) == 6 and result.computed == 6
+    assert [r["error"] for r in result.rows] == [""] * 6
+    assert sorted(r[STIFFNESS] for r in result.rows) == pytest.approx(np.linspace(0.03, 0.05, 6))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _stop(process: subprocess.Popen[bytes]) -> None:
+    process.terminate()
+    try:
+        process.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait(timeout=15)
+
+
+def test_separate_scheduler_and_worker_processes(tmp_path: Path) -> None:
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__LOGGING__DISTRIBUTED": "error"}
+    scheduler = subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+         "--port", str(port), "--no-dashboard"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+    )  # fmt: skip
+    worker = None
+    try:
+        worker = subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--host", "127.0.0.1",
+             "--nworkers", "1", "--nthreads", "1", "--no-dashboard", "--death-timeout", "60"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+        )  # fmt: skip
+        from distributed import Client
+
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with Client(address, timeout="5s") as client:
+                    client.wait_for_workers(1, timeout=60)
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+        out = tmp_path / "remote.csv"
+        result = sweep(HAND, OBJECT, VARY_SMALL, scheduler=address, out=out, **FAST)
+        assert result.computed == 2 and result.workers == 1
+        _assert_rows_match_designs_alone(result.rows, tmp_path)
+        rows, meta = read_rows(out)
+        assert [r["workspace_area"] for r in rows] == [r["workspace_area"] for r in result.rows]
+        assert meta["units"]["workspace_area"] == "m²"
+        assert out.read_text(encoding="utf-8").startswith("#underact-sweep {")
+    finally:
+        if worker is not None:
+            _stop(worker)
+        _stop(scheduler)
+
+
+# ---------------------------------------------------------------------- files and figures
+def test_csv_and_parquet_round_trip(tmp_path: Path) -> None:
+    rows = [
+        {"squeeze": 0.001, "error": "", "error_type": "", "stable": True, "nodes_stable": 3,
+         "workspace_area": 1.5e-4, "friction_cost": math.inf, "equilibrium_status": "converged"},
+        {"squeeze": 0.002, "error": 'no, "grasp"\n# here', "error_type": "GraspError",
+         "stable": None, "nodes_stable": None, "workspace_area": math.nan,
+         "friction_cost": math.nan, "equilibrium_status": None},
+    ]  # fmt: skip
+    columns = list(rows[0])
+    units = {"squeeze": "m", "workspace_area": "m²"}
+    meta = {"setup": {"hand": "x"}, "variations": []}
+    for suffix in (".csv", ".parquet"):
+        path = write_rows(tmp_path / f"rows{suffix}", rows, columns, units, meta)
+        back, info = read_rows(path)
+        assert info["units"]["workspace_area"] == "m²" and info["setup"] == {"hand": "x"}
+        assert back[0] == rows[0]
+        assert back[1]["error"] == rows[1]["error"] and back[1]["stable"] is None
+        assert math.isnan(back[1]["workspace_area"]) and back[1]["nodes_stable"] is None
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n", encoding="utf-8")
+    with pytest.raises(SweepFileError, match="not an underact sweep"):
+        read_rows(tmp_path / "other.csv")
+
+
+def _fake_result(two: bool) -> Any:
+    from underact.sweeping import SweepResult, column_unit
+
+    a = parse_variation(f"{STIFFNESS}=20mN*m/rad:60mN*m/rad:3", underact.load_hand(HAND))
+    b = parse_variation("squeeze=1mm:3mm:2", underact.load_hand(HAND))
+    variations = [a, b] if two else [a]
+    rows = []
+    for d in designs(variations):
+        row = {v.address: x for v, x in zip(variations, d, strict=True)}
+        row.update(error="", error_type="", workspace_area=sum(d) * 1e-3)
+        rows.append(row)
+    rows[0]["error"] = "no grasp"
+    columns = [*(v.address for v in variations), "error", "error_type", "workspace_area"]
+    meta = {
+        "setup": {"hand": HAND},
+        "variations": [
+            {"address": v.address, "lo": v.lo, "hi": v.hi, "count": v.count, "unit": v.unit}
+            for v in variations
+        ],
+    }
+    return SweepResult(rows, columns, {c: column_unit(c, variations) for c in columns}, meta)
+
+
+def test_plots_a_line_and_a_heat_map(tmp_path: Path) -> None:
+    line = plot_sweep(_fake_result(False), tmp_path / "line.png")
+    heat = plot_sweep(_fake_result(True), tmp_path / "heat.svg")
+    assert line.read_bytes().startswith(b"\x89PNG") and b"<svg" in heat.read_bytes()[:500]
+    with pytest.raises(InvalidArgumentError, match="metrics: "):
+        plot_sweep(_fake_result(True), tmp_path / "x.png", metric="nope")
+    with pytest.raises(InvalidArgumentError, match="not a varied parameter"):
+        plot_sweep(_fake_result(True), tmp_path / "x.png", axes=["object.diameter"])
+
+
+def test_underact_sweep_is_the_function() -> None:
+    import underact.sweeping
+
+    assert underact.sweep is sweep is underact.sweeping.sweep
+
+
+# ---------------------------------------------------------------------- command line
+def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    from underact.cli.main import main
+
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_cli_sweep_writes_resumes_and_plots(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, figure = tmp_path / "s.csv", tmp_path / "s.png"
+    argv = [
+        "sweep", HAND, "--object", OBJECT, "--vary", f"{STIFFNESS}=30mN*m/rad:44mN*m/rad:2",
+        "--vary", "object.diameter=25mm:300mm:2", "--map-step", "1mm",
+        "--alpha-range", "-6mm,6mm", "--workers", "2", "--out", str(out), "--plot", str(figure),
+        "--plot-axes", STIFFNESS,
+    ]  # fmt: skip
+    code, stdout, err = _cli(argv, capsys)
+    assert code == 0, err
+    assert "4 designs — 4 computed, 0 already in the file, 2 with an error" in stdout
+    assert "largest workspace:" in stdout and " mm² " in stdout and "mN·m/rad" in stdout
+    assert figure.read_bytes().startswith(b"\x89PNG")
+    rows, _ = read_rows(out)
+    assert len(rows) == 4 and sum(bool(r["error"]) for r in rows) == 2
+    code, stdout, err = _cli([*argv[:-4], "--json"], capsys)
+    assert code == 0, err
+    data = json.loads(stdout)
+    assert (data["computed"], data["skipped"], data["designs"]) == (0, 4, 4)
+    assert data["units"]["workspace_area"] == "m²"
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["--vary", "spring.f9.stiffness=1:2:2", "--out", "o.csv"], "--vary 'spring.f9"),
+        (["--vary", "squeeze=1mm:2mm:2", "--out", "o.txt"], "--out 'o.txt': use a .parquet"),
+        (["--vary", "squeeze=1mm:2mm:2", "--out", "o.csv", "--seed", "1"], "--seed"),
+        (["--vary", "squeeze=1mm:2mm:2", "--out", "o.csv", "--map-step", "5"], "--map-step"),
+        (["--vary", "squeeze=1mm:2mm:2", "--out", "o.csv", "--workers", "0"], "--workers 0"),
+        (["--vary", "squeeze=1mm:2mm:2", "--out", "o.csv", "--scheduler", "x"], "--scheduler"),
+        (["--vary", "squeeze=1mm:2mm", "--samples", "0", "--out", "o.csv"], "--samples 0"),
+        (["--vary", "xacro.l=1:2:2", "--out", "o.csv"], "not be varied yet"),
+        (["--vary", "squeeze=1mm:2mm:2", "--out", "o.csv", "--plot-axes", "x"], "need --plot"),
+    ],
+)
+def test_cli_errors_are_one_line_naming_the_flag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], says: str
+) -> None:
+    os.chdir(tmp_path)
+    code, stdout, err = _cli(["sweep", HAND, "--object", OBJECT, *extra], capsys)
+    assert code == 2 and stdout == ""
+    assert says in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_other_commands_never_import_dask() -> None:
+    code = (
+        "import sys; from underact.cli.main import main; "
+        "main(['mobility', 'ihy-pinch-simple', '--object', 'cylinder:diameter=25mm']); "
+        "import underact; underact.Grasp; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed', 'pyarrow')]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
