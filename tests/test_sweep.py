@@ -208,8 +208,9 @@ def test_local_cluster_rows_equal_each_design_alone(tmp_path: Path) -> None:
         sweep(HAND, OBJECT, VARY_SMALL, out=out, map_step=0.002)
 
 
-def test_blas_pinned_to_one_thread_in_local_workers(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_local_workers_single_threaded_and_local_only(monkeypatch: pytest.MonkeyPatch) -> None:
     threadpoolctl = pytest.importorskip("threadpoolctl")
+    psutil = pytest.importorskip("psutil")
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
 
@@ -220,7 +221,16 @@ def test_blas_pinned_to_one_thread_in_local_workers(monkeypatch: pytest.MonkeyPa
 
     with dask_client(workers=1) as client:
         seen = client.run(threads)
+        pids = [os.getpid(), *client.run(os.getpid).values()]
+        listening = {
+            c.laddr
+            for pid in pids
+            for c in psutil.Process(pid).net_connections(kind="inet")
+            if c.status == psutil.CONN_LISTEN
+        }
     assert seen and all(t == [1] * len(t) and t for t in seen.values())
+    assert listening and {a.ip for a in listening} == {"127.0.0.1"}, listening
+    assert 8787 not in {a.port for a in listening}  # no dashboard on its fixed port
     assert os.environ["OPENBLAS_NUM_THREADS"] == "2"  # this process's setting restored
 
 
@@ -267,7 +277,7 @@ def test_separate_scheduler_and_worker_processes(tmp_path: Path) -> None:
     env = {**os.environ, "DASK_DISTRIBUTED__LOGGING__DISTRIBUTED": "error"}
     scheduler = subprocess.Popen(
         [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-         "--port", str(port), "--no-dashboard"],
+         "--port", str(port), "--no-dashboard", "--dashboard-address", "127.0.0.1:0"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
     )  # fmt: skip
     worker = None

@@ -72,6 +72,9 @@ SAVE_EVERY = 5.0
 #: for a lost worker or connection); a design whose worker died is re-run by the scheduler too.
 RETRIES = 2
 
+#: Seconds to wait for a worker to join an existing scheduler before giving up.
+WORKER_WAIT = 60.0
+
 #: Error types of rows that say nothing about the design (a worker lost for good, a cancelled
 #: task): a resumed sweep computes those designs again.
 INFRASTRUCTURE_ERRORS = ("KilledWorker", "CancelledError", "CommClosedError", "TimeoutError")
@@ -465,7 +468,7 @@ def evaluate_design(setup: SweepSetup, values: Sequence[float]) -> dict[str, Any
     Runs in a worker. Every exception becomes the row's ``error`` (one line) and
     ``error_type``: a design that fails never fails the sweep.
     """
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     design = {v.address: float(x) for v, x in zip(setup.variations, values, strict=True)}
     row: dict[str, Any] = dict(design)
     try:
@@ -477,6 +480,7 @@ def evaluate_design(setup: SweepSetup, values: Sequence[float]) -> dict[str, Any
         message = " ".join(str(exc).split()) or type(exc).__name__
         row["error"], row["error_type"] = message, type(exc).__name__
     row["seconds"] = time.perf_counter() - started
+    row["cpu_seconds"] = time.process_time() - cpu
     return row
 
 
@@ -618,6 +622,7 @@ _UNITS = {
     "friction_min": "1",
     "friction_max": "1",
     "seconds": "s",
+    "cpu_seconds": "s",
 }
 
 _POSE_UNITS = {"x": "m", "y": "m", "z": "m", "psi": "rad", "rx": "rad", "ry": "rad", "rz": "rad"}
@@ -646,13 +651,13 @@ def _column_order(rows: Sequence[dict[str, Any]], variations: Sequence[Variation
     seen: dict[str, None] = {}
     for row in rows:
         for key in row:
-            if key not in fixed and key != "seconds":
+            if key not in fixed and key not in ("seconds", "cpu_seconds"):
                 seen.setdefault(key, None)
     report = [k for k in _REPORT_COLUMNS if k in seen]
     matrices = sorted(k for k in seen if k.startswith(("C.", "M.")))
     known = [k for k in _UNITS if k in seen and k not in report]
     rest = [k for k in seen if k not in report and k not in matrices and k not in known]
-    return [*fixed, *report, *matrices, *known, *rest, "seconds"]
+    return [*fixed, *report, *matrices, *known, *rest, "seconds", "cpu_seconds"]
 
 
 _REPORT_COLUMNS = (
@@ -731,16 +736,29 @@ class SweepResult:
             "failed_total": len(self.rows) - len(ok),
             "seconds": self.seconds,
             "designs_per_second": self.designs_per_second,
+            "cpu_seconds_per_design": _mean(self.column("cpu_seconds"))
+            if "cpu_seconds" in self.columns
+            else None,
             "workers": self.workers,
             "best": None
             if best is None
             else {k: best[k] for k in self.columns if k in best and k != "error"},
-            "units": {**self.units, "seconds": "s", "designs_per_second": "1/s"},
+            "units": {
+                **self.units,
+                "seconds": "s",
+                "designs_per_second": "1/s",
+                "cpu_seconds_per_design": "s",
+            },
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the rows to ``path`` (``.parquet`` or ``.csv``) atomically."""
         return write_rows(path, self.rows, self.columns, self.units, self.meta)
+
+
+def _mean(values: np.ndarray) -> float | None:
+    finite = values[np.isfinite(values)]
+    return float(finite.mean()) if finite.size else None
 
 
 def _finite(value: Any) -> float:
@@ -946,6 +964,14 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
                 parameter="scheduler",
             ) from None
         try:
+            try:
+                client.wait_for_workers(1, timeout=WORKER_WAIT)
+            except TimeoutError:
+                raise InvalidArgumentError(
+                    f"scheduler {scheduler!r}: no worker joined it in {WORKER_WAIT:g} s "
+                    f"(start one with: dask worker {scheduler} --nthreads 1)",
+                    parameter="scheduler",
+                ) from None
             yield client
         finally:
             client.close()
@@ -957,6 +983,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # no dashboard; the scheduler's HTTP routes (health, metrics) on a free local port
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.ERROR,
         )
     try:
