@@ -443,3 +443,67 @@ def test_other_commands_never_import_dask() -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_a_sidecar_hand_sweeps_like_the_same_hand_inline(
+    hand: underact.HandModel, tmp_path: Path
+) -> None:
+    """The design goes into the sidecar when the hand has one: same rows as inline."""
+    from lxml import etree
+
+    from underact.description import write_annotations
+    from underact.description._xml import safe_parser
+    from underact.sweeping import SweepSetup, evaluate_design
+
+    root = etree.fromstring(hand.description.urdf_xml, safe_parser())
+    for element in [e for e in root.iter() if "urn:underact:hand:1" in str(e.tag)]:
+        if element.getparent() is root:
+            root.remove(element)
+    plain, sidecar = tmp_path / "plain.urdf", tmp_path / "plain.underact.xml"
+    plain.write_bytes(etree.tostring(root, xml_declaration=True, encoding="utf-8"))
+    sidecar.write_bytes(write_annotations(hand.description))
+    vendor = underact.load_hand(plain, annotations=sidecar)
+    rows = []
+    for model in (hand, vendor):
+        v = parse_variation(f"{STIFFNESS}=30mN*m/rad:30mN*m/rad:1", model)
+        desc = model.description
+        setup = SweepSetup(
+            HAND,
+            desc.urdf_xml,
+            None if desc.annotation_path is None else Path(desc.annotation_path).read_bytes(),
+            tuple(str(d) for d in desc.package_dirs),
+            {"kind": "cylinder", "radius": 0.0125, "length": 0.025},
+            None,
+            None,
+            0.002,
+            FAST["map_step"],
+            FAST["alpha_range"],
+            100_000,
+            None,
+            (v,),
+        )
+        rows.append(evaluate_design(setup, (0.03,)))
+    inline, vendored = rows
+    assert inline["error"] == vendored["error"] == ""
+    assert b"stiffness=" not in plain.read_bytes()  # the design went into the sidecar
+    for key in ("stable", "friction_cost", "workspace_area", "nodes_stable", "C.x.fx"):
+        assert vendored[key] == pytest.approx(inline[key], rel=1e-9), key
+    assert inline["workspace_area"] != pytest.approx(
+        _design_alone(0.044, tmp_path)["workspace_area"], rel=1e-6
+    )  # the value took effect
+
+
+def test_an_invalid_design_is_its_rows_error(hand: underact.HandModel) -> None:
+    from underact.sweeping import SweepSetup, evaluate_design
+
+    v = parse_variation("pulley.f1_tendon.f1_distal.radius=0:0:1", hand)
+    desc = hand.description
+    setup = SweepSetup(
+        HAND, desc.urdf_xml, None, tuple(str(d) for d in desc.package_dirs),
+        {"kind": "cylinder", "radius": 0.0125, "length": 0.025}, None, None, 0.002,
+        FAST["map_step"], FAST["alpha_range"], 100_000, None, (v,),
+    )  # fmt: skip
+    row = evaluate_design(setup, (0.0,))
+    assert row["error_type"] == "InvalidArgumentError"
+    assert row["error"].startswith("invalid hand: <underact:pulley")
+    assert "radius" in row["error"] and "underact-design-" not in row["error"]

@@ -654,7 +654,7 @@ def _column_order(rows: Sequence[dict[str, Any]], variations: Sequence[Variation
             if key not in fixed and key not in ("seconds", "cpu_seconds"):
                 seen.setdefault(key, None)
     report = [k for k in _REPORT_COLUMNS if k in seen]
-    matrices = sorted(k for k in seen if k.startswith(("C.", "M.")))
+    matrices = [k for k in seen if k.startswith("C.")] + [k for k in seen if k.startswith("M.")]
     known = [k for k in _UNITS if k in seen and k not in report]
     rest = [k for k in seen if k not in report and k not in matrices and k not in known]
     return [*fixed, *report, *matrices, *known, *rest, "seconds", "cpu_seconds"]
