@@ -52,7 +52,7 @@ def sweep(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from underact.grasping import MAX_SQUEEZE
     from underact.objects import parse_object
-    from underact.sweeping import parse_variation, plot_sweep, sweep
+    from underact.sweeping import check_plot, parse_variation, plot_sweep, sweep
 
     squeeze = length(args.squeeze, "--squeeze", largest=MAX_SQUEEZE)
     map_step = length(args.map_step, "--map-step", largest=0.01 + 1e-12)
@@ -85,13 +85,8 @@ def _sweep(args: argparse.Namespace) -> int:
     hand = load_hand(args)
     sampled = args.samples is not None
     variations = [parse_variation(v, hand, sampled=sampled, what="--vary") for v in args.vary]
-    if axes is not None:
-        names = [v.address for v in variations]
-        for a in axes:
-            if a not in names:
-                raise InvalidArgumentError(
-                    f"--plot-axes {a!r} is not a varied parameter; varied: {', '.join(names)}"
-                )
+    if args.plot:
+        check_plot(variations, args.plot_metric or "workspace_area", axes)
     _require_dask()
     update, close = _progress()
     try:

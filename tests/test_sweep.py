@@ -421,6 +421,47 @@ def test_cli_sweep_writes_resumes_and_plots(
         (["--vary", "squeeze=1mm:2mm", "--samples", "0", "--out", "o.csv"], "--samples 0"),
         (["--vary", "xacro.l=1:2:2", "--out", "o.csv"], "not be varied yet"),
         (["--vary", "squeeze=1mm:2mm:2", "--out", "o.csv", "--plot-axes", "x"], "need --plot"),
+        (
+            [
+                "--vary",
+                "squeeze=1mm:2mm:2",
+                "--out",
+                "o.csv",
+                "--plot",
+                "f.png",
+                "--plot-metric",
+                "nope",
+            ],
+            "--plot-metric 'nope': allowed: friction_cost",
+        ),
+        (
+            [
+                "--vary",
+                "squeeze=1mm:2mm:2",
+                "--out",
+                "o.csv",
+                "--plot",
+                "f.png",
+                "--plot-axes",
+                "object.diameter",
+            ],
+            "--plot-axes 'object.diameter' is not a varied",
+        ),
+        (
+            [
+                "--vary",
+                "squeeze=1mm:2mm:2",
+                "--vary",
+                "object.diameter=20mm:30mm:2",
+                "--vary",
+                "spring.f1_proximal.stiffness=0.03:0.04:2",
+                "--out",
+                "o.csv",
+                "--plot",
+                "f.png",
+            ],
+            "--plot-axes: 3 parameters vary",
+        ),
     ],
 )
 def test_cli_errors_are_one_line_naming_the_flag(
@@ -430,7 +471,7 @@ def test_cli_errors_are_one_line_naming_the_flag(
     code, stdout, err = _cli(["sweep", HAND, "--object", OBJECT, *extra], capsys)
     assert code == 2 and stdout == ""
     assert says in err and err.count("\n") == 1, err
-    assert not (tmp_path / "o.csv").exists()
+    assert not (tmp_path / "o.csv").exists() and not (tmp_path / "f.png").exists()
 
 
 def test_other_commands_never_import_dask() -> None:

@@ -1259,6 +1259,39 @@ _DISPLAY = {
 }
 
 
+def check_plot(
+    variations: Sequence[Variation],
+    metric: str = "workspace_area",
+    axes: Sequence[str] | None = None,
+) -> None:
+    """Refuse a figure :func:`plot_sweep` could not draw, before the sweep runs.
+
+    Raises:
+        InvalidArgumentError: ``metric`` is no numeric column of a sweep, ``axes`` names a
+            parameter that is not varied, or not one or two parameters vary (``axes`` unset).
+    """
+    numeric = [k for k in _UNITS if _TYPES.get(k) not in ("str", "bool")]
+    if metric not in numeric and not re.fullmatch(r"[CM]\.[\w]+\.[\w-]+", metric):
+        raise InvalidArgumentError(
+            f"metric {metric!r}: allowed: {', '.join(numeric)}, or C.ROW.COL, M.ROW.TENDON",
+            parameter="metric",
+        )
+    names = [v.address for v in variations]
+    for a in axes or ():
+        if a not in names:
+            raise InvalidArgumentError(
+                f"axes {a!r} is not a varied parameter; varied: {', '.join(names)}",
+                parameter="axes",
+            )
+    shown = list(axes) if axes else [v.address for v in variations if v.count != 1]
+    if len(shown) not in (1, 2):
+        raise InvalidArgumentError(
+            f"axes: {len(shown)} parameters vary ({', '.join(shown) or 'none'}); name one or "
+            "two to draw against",
+            parameter="axes",
+        )
+
+
 def plot_sweep(
     result: SweepResult,
     path: str | os.PathLike[str],
