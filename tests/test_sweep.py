@@ -85,6 +85,8 @@ def test_addresses_resolve_with_units_and_globs(hand: underact.HandModel) -> Non
         ("spring.f1_proximal.stiffness=1:2:0", "whole number of values"),
         ("spring.f1_proximal.stiffness", "expected NAME=LO:HI:N"),
         ("spring.f1;rm.stiffness=1:2:2", "an address is"),
+        ("object.diameter=0mm:20mm:3", "object.diameter must lie in (0, "),
+        ("squeeze=1mm:200mm:3", "squeeze must lie in (0, 100) mm"),
     ],
 )
 def test_bad_addresses_refused_listing_what_exists(
@@ -244,6 +246,7 @@ def test_a_killed_worker_loses_no_design(tmp_path: Path) -> None:
             if killed:
                 return
             busy = [w for w, keys in client.processing().items() if keys]
+            assert busy  # the worker killed is running a design
             pids = client.run(os.getpid, workers=busy[:1])
             pid = next(iter(pids.values()))
             os.kill(pid, signal.SIGKILL)

@@ -50,6 +50,7 @@ import numpy as np
 from underact.errors import HandDescriptionError, InvalidArgumentError, UnderactError
 from underact.files import atomic_write
 from underact.grasping import DEFAULT_SQUEEZE, MAX_SQUEEZE
+from underact.objects import MAX_RADIUS as MAX_OBJECT_RADIUS
 from underact.units import SI_SYMBOL, parse_quantity
 
 if TYPE_CHECKING:
@@ -170,6 +171,11 @@ def parse_variation(
             raise InvalidArgumentError(f"{what} {text!r}: one value needs LO = HI")
     if lo > hi:
         raise InvalidArgumentError(f"{what} {text!r}: LO must not exceed HI")
+    limits = {OBJECT_DIAMETER: 2.0 * MAX_OBJECT_RADIUS, SQUEEZE: MAX_SQUEEZE}
+    if name in limits and not (lo > 0.0 and hi < limits[name]):
+        raise InvalidArgumentError(
+            f"{what} {text!r}: {name} must lie in (0, {limits[name] * 1e3:g}) mm"
+        )
     return Variation(name, dimension, lo, hi, count, integer)
 
 
