@@ -25,6 +25,7 @@ FLAGS = {
     "object": "--object",
     "max_friction": "--max-friction",
     "max_nodes": "--max-nodes",
+    "alpha_range": "--alpha-range",
 }
 
 #: Largest magnitude [m] of a tendon change from the initial grasp (as for ``underact map``).

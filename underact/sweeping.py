@@ -1091,6 +1091,17 @@ def sweep(
         raise InvalidArgumentError(
             f"out {str(out)!r}: use a .parquet or .csv file", parameter="out"
         )
+    if max_nodes < 1:
+        raise InvalidArgumentError(f"max_nodes {max_nodes}: must be ≥ 1", parameter="max_nodes")
+    if not alpha_range[0] <= 0.0 <= alpha_range[1] or alpha_range[0] == alpha_range[1]:
+        raise InvalidArgumentError(
+            f"alpha_range {alpha_range[0]:g},{alpha_range[1]:g} m: LO ≤ 0 ≤ HI and LO < HI",
+            parameter="alpha_range",
+        )
+    if max_friction is not None and not (math.isfinite(max_friction) and max_friction > 0):
+        raise InvalidArgumentError(
+            f"max_friction {max_friction!r}: a positive coefficient", parameter="max_friction"
+        )
     contact_list = [contacts] if isinstance(contacts, str) else contacts
     grasp = Grasp(model, shape, contact_list, pads=pads)  # checks contacts, pads, object
     del grasp
