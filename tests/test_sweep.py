@@ -551,3 +551,51 @@ def test_an_invalid_design_is_its_rows_error(hand: underact.HandModel) -> None:
     assert row["error_type"] == "InvalidArgumentError"
     assert row["error"].startswith("invalid hand: <underact:pulley")
     assert "radius" in row["error"] and "underact-design-" not in row["error"]
+
+
+def test_rows_written_as_they_arrive_and_an_interrupted_sweep_resumes(tmp_path: Path) -> None:
+    out = tmp_path / "partial.csv"
+    vary = [f"{STIFFNESS}=30mN*m/rad:50mN*m/rad:5"]
+    in_file: list[int] = []
+
+    def interrupt_after_three(progress: Any) -> None:
+        in_file.append(len(read_rows(out)[0]) if out.exists() else 0)
+        if progress.done == 3:
+            raise KeyboardInterrupt
+
+    with dask_client(workers=2) as client:
+        address = client.scheduler.address
+        with pytest.raises(KeyboardInterrupt):
+            sweep(
+                HAND, OBJECT, vary, scheduler=address, out=out, save_every=0.0,
+                progress=interrupt_after_three, **FAST,
+            )  # fmt: skip
+        assert in_file == [0, 1, 2]  # rewritten after every result (save_every=0)
+        assert len(read_rows(out)[0]) == 3  # and once more when interrupted
+        rest = sweep(HAND, OBJECT, vary, scheduler=address, out=out, **FAST)
+    assert (rest.computed, rest.skipped, len(rest.rows)) == (2, 3, 5)
+    assert [r["error"] for r in rest.rows] == [""] * 5
+
+
+def test_plots_a_latin_hypercube_as_points(tmp_path: Path) -> None:
+    from underact.sweeping import SweepResult
+
+    hand = underact.load_hand(HAND)
+    variations = [
+        parse_variation(f"{STIFFNESS}=20mN*m/rad:60mN*m/rad", hand, sampled=True),
+        parse_variation("squeeze=1mm:3mm", hand, sampled=True),
+    ]
+    rows = [
+        {variations[0].address: a, "squeeze": b, "error": "", "workspace_area": a * b}
+        for a, b in designs(variations, samples=12, seed=1)
+    ]
+    meta = {
+        "setup": {"hand": HAND},
+        "variations": [
+            {"address": v.address, "lo": v.lo, "hi": v.hi, "count": None, "unit": v.unit}
+            for v in variations
+        ],
+    }
+    columns = [variations[0].address, "squeeze", "error", "workspace_area"]
+    result = SweepResult(rows, columns, {"workspace_area": "m²"}, meta)
+    assert plot_sweep(result, tmp_path / "lhs.png").read_bytes().startswith(b"\x89PNG")
