@@ -64,7 +64,10 @@ def test_addresses_resolve_with_units_and_globs(hand: underact.HandModel) -> Non
     r = parse_variation("pulley.f1_tendon.f1_distal.radius=3mm:5mm:3", hand)
     assert (r.dimension, r.lo, r.hi) == ("length", 0.003, 0.005)
     assert parse_variation("flexure.f1_distal.length=8mm:16mm:2", hand).dimension == "length"
-    assert parse_variation("flexure.f*_distal.EI=1N*mm^2:2N*mm^2:2", hand).lo == 1e-6
+    assert parse_variation("flexure.f*_distal.modes=1:5:5", hand).grid() == [1, 2, 3, 4, 5]
+    assert parse_variation("spring.f1_proximal.rest=0deg:10deg:2", hand).hi == pytest.approx(
+        0.17453292519943295
+    )
     assert parse_variation("object.diameter=20mm:30mm:3", hand).dimension == "length"
     assert parse_variation("squeeze=1mm:3mm:3", hand).hi == 0.003
 
@@ -74,6 +77,7 @@ def test_addresses_resolve_with_units_and_globs(hand: underact.HandModel) -> Non
     [
         ("spring.f3_proximal.stiffness=1:2:2", "springs: f1_proximal, f2_proximal"),
         ("spring.f1_proximal.damping=1:2:2", "numeric attributes: rest, stiffness"),
+        ("flexure.f1_distal.EI=1:2:2", "EI is not given on this <underact:flexure> and has no"),
         ("sprung.f1.stiffness=1:2:2", "elements: flexure, hand, pad, pulley, spring, tendon"),
         ("pulley.f1_tendon.radius=1:2:2", "pulleys: f1_tendon.f1_proximal"),
         ("xacro.finger_length=40mm:60mm:3", "xacro arguments cannot be varied yet"),

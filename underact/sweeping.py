@@ -319,6 +319,13 @@ def _resolve(
                 f"{attribute!r}; numeric attributes: {allowed}"
             )
         p = params[attribute]
+        if element.get(attribute) is None and p.default is None:
+            given = ", ".join(a for a in sorted(params) if element.get(a) is not None)
+            raise InvalidArgumentError(
+                f"{what} {address!r}: {attribute} is not given on this <underact:{tag}> and "
+                f"has no default (it may exclude one that is: {given or 'none'}); vary one "
+                "the hand gives"
+            )
         dims.add((p.dimension, p.kind == "integer"))
     if len(dims) != 1:
         raise InvalidArgumentError(
