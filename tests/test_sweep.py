@@ -472,9 +472,13 @@ def test_cli_sweep_writes_resumes_and_plots(
     ],
 )
 def test_cli_errors_are_one_line_naming_the_flag(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], says: str
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    extra: list[str],
+    says: str,
 ) -> None:
-    os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)
     code, stdout, err = _cli(["sweep", HAND, "--object", OBJECT, *extra], capsys)
     assert code == 2 and stdout == ""
     assert says in err and err.count("\n") == 1, err
