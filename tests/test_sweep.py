@@ -503,7 +503,7 @@ def test_a_sidecar_hand_sweeps_like_the_same_hand_inline(
     """The design goes into the sidecar when the hand has one: same rows as inline."""
     from lxml import etree
 
-    from underact.description import write_annotations
+    from underact.description import trusted_mesh_folders, write_annotations
     from underact.description._xml import safe_parser
     from underact.sweeping import SweepSetup, evaluate_design
 
@@ -522,8 +522,9 @@ def test_a_sidecar_hand_sweeps_like_the_same_hand_inline(
         setup = SweepSetup(
             HAND,
             desc.urdf_xml,
-            None if desc.annotation_path is None else Path(desc.annotation_path).read_bytes(),
-            tuple(str(d) for d in desc.package_dirs),
+            desc.annotations_xml,
+            str(desc.urdf_path),
+            tuple(str(d) for d in trusted_mesh_folders(desc.urdf_path.parent)),
             {"kind": "cylinder", "radius": 0.0125, "length": 0.025},
             None,
             None,
@@ -546,12 +547,13 @@ def test_a_sidecar_hand_sweeps_like_the_same_hand_inline(
 
 
 def test_an_invalid_design_is_its_rows_error(hand: underact.HandModel) -> None:
+    from underact.description import trusted_mesh_folders
     from underact.sweeping import SweepSetup, evaluate_design
 
     v = parse_variation("pulley.f1_tendon.f1_distal.radius=0:0:1", hand)
     desc = hand.description
     setup = SweepSetup(
-        HAND, desc.urdf_xml, None, tuple(str(d) for d in desc.package_dirs),
+        HAND, desc.urdf_xml, None, str(desc.urdf_path), tuple(map(str, trusted_mesh_folders())),
         {"kind": "cylinder", "radius": 0.0125, "length": 0.025}, None, None, 0.002,
         FAST["map_step"], FAST["alpha_range"], 100_000, None, (v,),
     )  # fmt: skip

@@ -37,7 +37,6 @@ import json
 import math
 import os
 import re
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -47,6 +46,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from underact.description import trusted_mesh_folders
 from underact.errors import HandDescriptionError, InvalidArgumentError, UnderactError
 from underact.files import atomic_write
 from underact.grasping import DEFAULT_SQUEEZE, MAX_SQUEEZE
@@ -205,8 +205,7 @@ def _dimension(address: str, hand: HandModel, what: str) -> tuple[str, bool]:
 
 
 def _sidecar_bytes(hand: HandModel) -> bytes | None:
-    path = hand.description.annotation_path
-    return None if path is None else Path(path).read_bytes()
+    return hand.description.annotations_xml
 
 
 def annotation_root(urdf_xml: bytes, sidecar_xml: bytes | None) -> etree._Element:
@@ -378,7 +377,8 @@ class SweepSetup:
         hand_name: The hand's name (for the output's metadata).
         urdf_xml: The hand's (expanded) URDF text.
         sidecar_xml: Its sidecar annotations file, if it has one.
-        package_dirs: Folders where ``package://`` URIs are found.
+        hand_file: The hand's file, as problems name it.
+        mesh_folders: The folders its meshes may be read from (its own and the trusted ones).
         obj: The object (``ObjectShape.to_dict()``).
         contacts: Contact types (one for all pads, or one per pad), or ``None``: the default.
         pads: Pads in contact, or ``None``: all.
@@ -393,7 +393,8 @@ class SweepSetup:
     hand_name: str
     urdf_xml: bytes
     sidecar_xml: bytes | None
-    package_dirs: tuple[str, ...]
+    hand_file: str
+    mesh_folders: tuple[str, ...]
     obj: dict[str, Any]
     contacts: tuple[str, ...] | None
     pads: tuple[str, ...] | None
@@ -444,35 +445,27 @@ def apply_design(
 
 
 def hand_from_text(
-    urdf_xml: bytes, sidecar_xml: bytes | None, package_dirs: Sequence[str]
+    urdf_xml: bytes, sidecar_xml: bytes | None, mesh_folders: Sequence[str], name: str
 ) -> HandModel:
-    """Build and validate a hand from its URDF text (and sidecar text).
-
-    Until a loader from text exists, the texts go to a private temporary folder that is
-    removed afterwards; problems are reported without that folder's name.
+    """Build and validate a design's hand from its URDF text (and sidecar text), exactly as a
+    hand file is validated (:func:`~underact.description.load_hand_from_text`); meshes only
+    from ``mesh_folders``.
 
     Raises:
         InvalidArgumentError: the design makes the hand invalid (every problem, one line).
     """
-    from underact.description import load_hand as read_description
+    from underact.description import load_hand_from_text
     from underact.model import HandModel
 
-    with tempfile.TemporaryDirectory(prefix="underact-design-") as folder:
-        urdf = Path(folder) / "hand.urdf"
-        urdf.write_bytes(urdf_xml)
-        sidecar = None
-        if sidecar_xml is not None:
-            sidecar = Path(folder) / "hand.underact.xml"
-            sidecar.write_bytes(sidecar_xml)
-        try:
-            description = read_description(
-                urdf, annotations=sidecar, package_dirs=[Path(d) for d in package_dirs]
-            )
-        except HandDescriptionError as exc:
-            raise InvalidArgumentError(
-                "invalid hand: " + "; ".join(f"{p.element}: {p.message}" for p in exc.problems)
-            ) from None
-        return HandModel(description)
+    try:
+        description = load_hand_from_text(
+            urdf_xml, annotations_xml=sidecar_xml, name=name, mesh_folders=mesh_folders
+        )
+    except HandDescriptionError as exc:
+        raise InvalidArgumentError(
+            "invalid hand: " + "; ".join(f"{p.element}: {p.message}" for p in exc.problems)
+        ) from None
+    return HandModel(description)
 
 
 def evaluate_design(setup: SweepSetup, values: Sequence[float]) -> dict[str, Any]:
@@ -504,7 +497,7 @@ def _metrics(setup: SweepSetup, design: dict[str, float]) -> dict[str, Any]:
     from underact.report import build_report
 
     urdf_xml, sidecar_xml = apply_design(setup.urdf_xml, setup.sidecar_xml, design)
-    hand = hand_from_text(urdf_xml, sidecar_xml, setup.package_dirs)
+    hand = hand_from_text(urdf_xml, sidecar_xml, setup.mesh_folders, setup.hand_file)
     obj = ObjectShape.from_dict(setup.obj)
     if OBJECT_DIAMETER in design:
         obj = ObjectShape.from_dict({**setup.obj, "radius": design[OBJECT_DIAMETER] / 2.0})
@@ -1122,7 +1115,8 @@ def sweep(
         hand_name=desc.name,
         urdf_xml=desc.urdf_xml,
         sidecar_xml=_sidecar_bytes(model),
-        package_dirs=tuple(str(d) for d in desc.package_dirs),
+        hand_file=str(desc.urdf_path),
+        mesh_folders=tuple(str(d) for d in trusted_mesh_folders(desc.urdf_path.parent)),
         obj=ObjectShape.to_dict(shape),
         contacts=None if contact_list is None else tuple(contact_list),
         pads=None if pads is None else tuple(pads),

@@ -4,7 +4,7 @@ Pure data: nothing here imports Pinocchio. The annotation format is documented i
 ``docs/hand-format.md``; :func:`schema_markdown` renders its attribute tables.
 """
 
-from underact.description.parse import load_hand, load_hand_from_text
+from underact.description.parse import load_hand, load_hand_from_text, trusted_mesh_folders
 from underact.description.schema import NAMESPACE, schema_markdown
 from underact.description.types import (
     MOTIONS,
@@ -39,5 +39,6 @@ __all__ = [
     "load_hand",
     "load_hand_from_text",
     "schema_markdown",
+    "trusted_mesh_folders",
     "write_annotations",
 ]

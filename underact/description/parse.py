@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -388,9 +387,19 @@ def _package_dirs(given: Sequence[Path], urdf_path: Path) -> tuple[Path, ...]:
 
 def _trusted_mesh_folders(given: Sequence[Path], urdf_path: Path) -> tuple[Path, ...]:
     """Where meshes may be read: the hand's folder, ``given``, example-robot-data, our hands."""
-    bundled = importlib.util.find_spec("underact.hands")
-    ours = [Path(bundled.origin).parent] if bundled is not None and bundled.origin else []
-    return (urdf_path.parent, *given, *_example_robot_data_share(), *ours)
+    return trusted_mesh_folders(urdf_path.parent, *given)
+
+
+def trusted_mesh_folders(*extra: PathLike) -> tuple[Path, ...]:
+    """The folders ``extra`` (absolute), then those whose meshes underact always trusts: the
+    bundled hands' folder and example-robot-data's share folder (if installed)."""
+    from underact.hands import HANDS_DIR
+
+    return (
+        *(Path(os.path.abspath(f)) for f in extra),
+        *_example_robot_data_share(),
+        Path(HANDS_DIR),
+    )
 
 
 def _example_robot_data_share() -> list[Path]:
@@ -436,7 +445,7 @@ def load_hand_from_text(
     folders = (
         tuple(Path(os.path.abspath(f)) for f in mesh_folders)
         if mesh_folders is not None
-        else _map_mesh_folders()
+        else trusted_mesh_folders()
     )
     sidecar = (
         None
@@ -448,14 +457,6 @@ def load_hand_from_text(
     )
     kept, dropped = _without_untrusted_meshes(urdf_xml, folders)
     return replace(description, urdf_xml=kept, dropped_geometry=dropped)
-
-
-def _map_mesh_folders() -> tuple[Path, ...]:
-    """Where the meshes of a hand given as text (a map's) may be: the bundled hands' folder
-    and example-robot-data's share folder (if installed)."""
-    from underact.hands import HANDS_DIR
-
-    return (HANDS_DIR, *_example_robot_data_share())
 
 
 def _without_untrusted_meshes(
