@@ -32,12 +32,12 @@ from underact.analysis.sensitivity import analyse_sensitivity
 from underact.analysis.stability import analyse_stability
 from underact.equilibrium import (
     EquilibriumProblem,
-    _convexify,
-    _solve_step,
     build_equilibrium,
-    solve_batch,
+    solve_equilibria,
     solve_equilibrium,
 )
+from underact.equilibrium.kkt import convexify
+from underact.equilibrium.qp import sqp_steps
 from underact.grasping import initial_grasp
 from underact.manifold import judge_batch, map_manifold, package_versions
 
@@ -348,9 +348,8 @@ def profile(repeat: int) -> dict[str, Any]:
     lo, hi = np.full(grasp.nv, -1e3), np.full(grasp.nv, 1e3)
 
     def step() -> Any:
-        return _solve_step(
-            _convexify(W, jac, p.settings.curvature_floor), grad, jac, c, lo, hi, p.settings
-        )
+        W1 = convexify(W[None], jac[None], p.settings.curvature_floor)
+        return sqp_steps(W1, grad[None], jac[None], c[None], lo[None], hi[None], p.settings)
 
     t_step, _ = best_of(step, repeat * 20)
     one["kkt_step_ms"] = t_step * 1e3
@@ -370,8 +369,8 @@ def profile(repeat: int) -> dict[str, Any]:
     problems = [build_equilibrium(grasp, p.alpha + o, guess=eq.q) for o in offsets]
     qs = np.array([eq.q] * n)
     batch, _ = parts(qs, np.array([eq.lam] * n), np.array([eq.mu] * n), n)
-    t_batch, sols = best_of(lambda: solve_batch(problems), repeat)
-    its = np.mean([getattr(s, "equilibrium", s).iterations for s in sols])
+    t_batch, sols = best_of(lambda: solve_equilibria(problems), repeat)
+    its = np.mean([s.iterations for s in sols])
     t_judge, _ = best_of(lambda: judge_batch(sols), repeat)
     batch["one_iteration_ms"] = t_batch * 1e3 / n / max(its, 1)
     batch["judge_ms"] = t_judge * 1e3 / n

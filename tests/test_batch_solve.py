@@ -1,15 +1,131 @@
-"""The batch solver and judge give what the single solver and judge give, problem by problem."""
+"""One solver on many problems: a batch gives, problem by problem, what each problem solved alone
+gives, and what the solver gave before it was one (recorded at commit 1e6a78a)."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 import underact
 import underact.manifold
-from underact.equilibrium import BatchSolution, build_equilibrium, solve_batch, solve_equilibrium
+from underact.equilibrium import (
+    Equilibrium,
+    EquilibriumProblem,
+    Status,
+    build_equilibrium,
+    solve_equilibria,
+    solve_equilibrium,
+)
 from underact.grasping import initial_grasp
 from underact.manifold import judge, judge_batch, map_manifold
+
+#: Equilibria recorded with the two solvers of 1e6a78a (single SQP), per hand: offsets of the
+#: tendon inputs from the initial grasp, warm-started from it.
+RECORDED = json.loads((Path(__file__).parent / "data" / "equilibria-1e6a78a.json").read_text())
+
+#: planar (a variant from hands/variants among them) and spatial
+HANDS = {
+    "ihy-pinch": ("cylinder:diameter=25mm", "rolling"),
+    "ihy-pinch-simple": ("cylinder:diameter=25mm", "rolling"),
+    "ihy-pin-distal": ("cylinder:diameter=25mm", "rolling"),
+    "ihy-tripod": ("sphere:diameter=25mm", "point"),
+}
+
+
+@pytest.fixture(scope="module")
+def recorded() -> dict[str, tuple[Any, list[EquilibriumProblem], list[dict[str, Any]]]]:
+    out = {}
+    for name, (shape, contact) in HANDS.items():
+        grasp = underact.Grasp(underact.load_hand(name), underact.parse_object(shape), contact)
+        root = initial_grasp(grasp).equilibrium
+        rec = RECORDED[name]
+        np.testing.assert_allclose(root.q, rec["root_q"], rtol=0, atol=1e-12)
+        problems = [
+            build_equilibrium(grasp, root.problem.alpha + np.array(e["offset"]), guess=root.q)
+            for e in rec["eq"]
+        ]
+        out[name] = (grasp, problems, rec["eq"])
+    return out
+
+
+def assert_same(a: Equilibrium, b: Equilibrium, *, atol_q: float = 1e-11) -> None:
+    assert (a.status, a.iterations, a.reason) == (b.status, b.iterations, b.reason)
+    assert a.active_limits == b.active_limits
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=atol_q)
+    np.testing.assert_allclose(a.lam, b.lam, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(a.mu, b.mu, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(a.limit_forces, b.limit_forces, atol=1e-9)
+    assert a.kkt is not None and b.kkt is not None
+    np.testing.assert_allclose(a.kkt.pseudo_stiffness, b.kkt.pseudo_stiffness, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a.kkt.jacobian, b.kkt.jacobian, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(HANDS))
+def test_batch_equals_each_problem_alone(recorded, name: str) -> None:  # type: ignore[no-untyped-def]
+    grasp, problems, _ = recorded[name]
+    assert grasp.batched == (name != "ihy-tripod")  # spatial point contacts: row by row
+    together = solve_equilibria(problems)
+    assert len(together) == len(problems)
+    for problem, batch_result in zip(problems, together, strict=True):
+        assert batch_result.problem is problem
+        assert_same(batch_result, solve_equilibrium(problem))
+
+
+@pytest.mark.parametrize("name", list(HANDS))
+def test_results_equal_the_recorded_ones(recorded, name: str) -> None:  # type: ignore[no-untyped-def]
+    _, problems, records = recorded[name]
+    changed = 0
+    for result, rec in zip(solve_equilibria(problems), records, strict=True):
+        if rec["status"] != "converged":
+            # before, ProxSuite failed one step of this tripod problem (an infeasible QP it
+            # reported); the active set settles that step now, and the solver goes on to an
+            # equilibrium: checked here by its own residuals and by the limits it rests on
+            assert result.converged and result.active_limits
+            assert result.stationarity <= result.settings.stationarity_tol
+            changed += 1
+            continue
+        assert result.status is Status.CONVERGED
+        assert result.active_limits.labels == tuple(rec["active_limits"])
+        np.testing.assert_allclose(result.q, rec["q"], rtol=0, atol=1e-11)
+        np.testing.assert_allclose(result.lam, rec["lam"], rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(result.mu, rec["mu"], rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(result.limit_forces, rec["limit_forces"], atol=1e-9)
+        assert result.energy == pytest.approx(rec["energy"], rel=1e-12, abs=1e-15)
+    assert changed == (1 if name == "ihy-tripod" else 0)
+
+
+def test_one_problem_alone_equals_it_inside_a_batch_of_many(recorded) -> None:  # type: ignore[no-untyped-def]
+    """Problems of several hands in one call, in mixed order: each grasp's problems form one
+    batch, and every result is the problem's own."""
+    everything = [(name, k) for k in range(8) for name in HANDS]
+    problems = [recorded[name][1][k] for name, k in everything]
+    results = solve_equilibria(problems)
+    for problem, result in zip(problems, results, strict=True):
+        assert result.problem is problem
+    pick = everything.index(("ihy-pinch", 6))
+    assert_same(results[pick], solve_equilibrium(problems[pick]))
+    pick = everything.index(("ihy-tripod", 5))
+    assert_same(results[pick], solve_equilibrium(problems[pick]))
+    assert solve_equilibria([]) == []
+
+
+def test_held_coordinates_and_free_hands_in_a_batch(recorded) -> None:  # type: ignore[no-untyped-def]
+    """The free hand (no contact rows, object and contact parameters held) on the batch."""
+    grasp, problems, _ = recorded["ihy-pinch"]
+    fixed = tuple(range(grasp.n_theta, grasp.nv))
+    free_hand = [
+        build_equilibrium(grasp, p.alpha + 0.004, guess=p.guess, fixed=fixed, use_contacts=False)
+        for p in problems[:4]
+    ]
+    for problem, result in zip(free_hand, solve_equilibria(free_hand), strict=True):
+        alone = solve_equilibrium(problem)
+        assert alone.converged
+        assert_same(result, alone)
+        np.testing.assert_array_equal(result.q[list(fixed)], problem.guess[list(fixed)])
 
 
 @pytest.fixture(scope="module")
@@ -33,34 +149,25 @@ def mapped():  # type: ignore[no-untyped-def]
     return grasp, root, m, problems
 
 
-def test_batch_results_equal_single_results(mapped) -> None:  # type: ignore[no-untyped-def]
+def test_map_nodes_batch_equals_alone(mapped) -> None:  # type: ignore[no-untyped-def]
     _, _, _, problems = mapped
-    batch = solve_batch(problems)
-    fast = [r for r in batch if isinstance(r, BatchSolution)]
-    # the fast path carries most problems, some of them to an active limit
-    assert len(fast) > 0.8 * len(problems)
-    assert any(r.equilibrium.active_limits for r in fast)
-    for problem, result in zip(problems, batch, strict=True):
-        together = result.equilibrium if isinstance(result, BatchSolution) else result
+    batch = solve_equilibria(problems)
+    assert any(r.active_limits for r in batch)  # some of them at a limit
+    for problem, together in zip(problems, batch, strict=True):
         alone = solve_equilibrium(problem)
         assert (together.status, together.iterations) == (alone.status, alone.iterations)
         assert together.active_limits == alone.active_limits
-        # the same steps, rounded differently (numpy's batched LU, SciPy's symmetric solve):
-        # both meet the stationarity tolerance 1e-10, which fixes the soft flexure modes to
-        # ~1e-10 rad
-        np.testing.assert_allclose(together.q, alone.q, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(together.q, alone.q, rtol=0, atol=1e-11)
         if judge(alone).reason == "singular":
             continue  # dependent constraints (limits on): the multipliers are not unique
         np.testing.assert_allclose(together.lam, alone.lam, rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(together.mu, alone.mu, rtol=1e-8, atol=1e-10)
-        np.testing.assert_allclose(together.limit_forces, alone.limit_forces, atol=1e-9)
 
 
 def test_batch_judgement_equals_single_judgement(mapped) -> None:  # type: ignore[no-untyped-def]
     _, _, _, problems = mapped
-    batch = solve_batch(problems)
-    for result, node in zip(batch, judge_batch(batch), strict=True):
-        eq = result.equilibrium if isinstance(result, BatchSolution) else result
+    batch = solve_equilibria(problems)
+    for eq, node in zip(batch, judge_batch(batch), strict=True):
         alone = judge(eq)
         assert node.reason == alone.reason
         for a, b in [
@@ -69,17 +176,30 @@ def test_batch_judgement_equals_single_judgement(mapped) -> None:  # type: ignor
             (node.min_normal, alone.min_normal),
         ]:
             assert (np.isnan(a) and np.isnan(b)) or a == pytest.approx(b, rel=1e-7, abs=1e-10)
-        # hpp-fcl's distance of interpenetrating meshes is good to about a micrometre
         assert node.clearance == pytest.approx(alone.clearance, abs=1e-6)
         assert (node.dq_dalpha is None) == (alone.dq_dalpha is None)
         if node.dq_dalpha is not None and alone.dq_dalpha is not None:
             np.testing.assert_allclose(node.dq_dalpha, alone.dq_dalpha, rtol=1e-7, atol=1e-9)
 
 
+def test_judge_agrees_with_analyse_stability(mapped) -> None:  # type: ignore[no-untyped-def]
+    """The node judge and analyse_stability read the same core."""
+    from underact.analysis.stability import ConditionName, analyse_stability
+
+    _, _, _, problems = mapped
+    for eq, node in zip(problems[:40], judge_batch(solve_equilibria(problems[:40])), strict=True):
+        st = analyse_stability(node.equilibrium)
+        margin = st.condition(ConditionName.POSITIVE_REDUCED_STIFFNESS).margin
+        assert node.margin == pytest.approx(margin, rel=1e-12, abs=1e-15)
+        if node.reason == "":
+            assert st.stable
+        assert eq is node.equilibrium.problem
+
+
 def test_map_does_not_depend_on_batching(mapped, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     grasp, root, m, _ = mapped
     monkeypatch.setattr(
-        underact.manifold, "solve_batch", lambda ps: [solve_equilibrium(p) for p in ps]
+        underact.manifold, "solve_equilibria", lambda ps: [solve_equilibrium(p) for p in ps]
     )
     monkeypatch.setattr(
         underact.manifold,
@@ -107,15 +227,16 @@ def test_kept_solver_state_survives_other_evaluations(mapped) -> None:  # type: 
     assert eq.converged and eq.state is not None and eq.kinematics() is eq.state
     for q in m.q[1:6]:
         grasp.state(q)  # overwrite the shared Pinocchio data
-    kept, fresh = eq, replace(eq, state=None)
+    kept, fresh = eq, replace(eq, state=None, kkt=None)
     a, b = analyse_stability(kept), analyse_stability(fresh)
     np.testing.assert_allclose(a.pseudo_stiffness, b.pseudo_stiffness, atol=1e-13)
     np.testing.assert_allclose(a.active_jacobian, b.active_jacobian, atol=1e-15)
     ca = analyse_sensitivity(kept, a).compliance.matrix
     np.testing.assert_allclose(ca, analyse_sensitivity(fresh, b).compliance.matrix, rtol=1e-10)
-    # a configuration changed by hand is not paired with the old kinematics
+    # a configuration changed by hand is not paired with the old kinematics or KKT data
     moved = replace(eq, q=m.q[5])
     assert moved.kinematics() is not eq.state
+    assert moved.kkt_data() is not eq.kkt
     with pytest.raises(KeyError, match="kept state"):
         eq.state.jacobian(
             next(f for f in range(grasp.hand.pin_model.nframes) if f not in grasp.frames)

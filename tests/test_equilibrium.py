@@ -16,6 +16,7 @@ from underact.description.types import (
 from underact.equilibrium import (
     EquilibriumNotFound,
     SolverSettings,
+    Status,
     build_equilibrium,
     require_converged,
     solve_equilibrium,
@@ -126,7 +127,7 @@ def test_joint_limit_becomes_active_with_its_reaction() -> None:
     assert eq.q[1] == pytest.approx(u, abs=1e-12)
     assert eq.q[0] == pytest.approx(theta1, abs=1e-10)
     assert eq.mu[0] == pytest.approx(K * theta1 / R, rel=1e-9)
-    assert eq.active_limits == ("j2 upper",)
+    assert eq.active_limits.labels == ("j2 upper",)
     assert 4 * K * u - R / 2 * eq.mu[0] + eq.limit_forces[1] == pytest.approx(0.0, abs=1e-10)
     assert eq.limit_forces[1] > 0  # z > 0 at an upper limit: its reaction −z opposes flexion
 
@@ -136,7 +137,7 @@ def test_infeasible_step_is_reported_with_residuals() -> None:
     grasp = one_finger(upper=0.3)
     eq = solve_free(grasp, -0.004)  # needs 0.444 rad
     assert not eq.converged
-    assert eq.status == "qp_failed"
+    assert eq.status is Status.QP_FAILED and eq.infeasible
     assert "infeasible" in eq.reason and "least violation" in eq.reason
     assert "primal residual" in eq.reason
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import underact
-from underact.equilibrium import build_equilibrium, solve_equilibrium
+from underact.equilibrium import ActiveLimits, Status, build_equilibrium, solve_equilibrium
 from underact.grasping import initial_grasp
 from underact.manifold import (
     MapFileError,
@@ -77,14 +77,13 @@ def test_rejection_reasons_on_constructed_cases(pinch) -> None:  # type: ignore[
     assert judge(eq).reason == ""
     assert judge(eq, max_friction=0.01).reason == "friction"
     assert judge(replace(eq, converged=False, reason="no convergence")).reason == "not converged"
-    assert (
-        judge(replace(eq, converged=False, reason="QP step not solved (infeasible: ...")).reason
-        == "limit"
-    )
+    infeasible = replace(eq, converged=False, status=Status.QP_FAILED, infeasible=True)
+    assert judge(infeasible).reason == "limit"
     # lengthen both tendons far: the fingers open and the normal forces vanish
     opened = solve_equilibrium(build_equilibrium(grasp, eq.problem.alpha + 0.003, guess=eq.q))
     assert judge(opened).reason == "normal force lost"
-    assert judge(replace(eq, active_limits=("f1_pad.s upper",))).reason == "limit"
+    at_limit = ActiveLimits.from_labels(("f1_pad.s upper",), grasp.labels)
+    assert judge(replace(eq, active_limits=at_limit)).reason == "limit"
 
 
 def test_map_file_round_trip(pinch, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

@@ -16,7 +16,7 @@ from underact.analysis.sensitivity import (
     force_vector,
 )
 from underact.analysis.stability import analyse_stability
-from underact.equilibrium import Equilibrium, build_equilibrium, solve_equilibrium
+from underact.equilibrium import Equilibrium, Status, build_equilibrium, solve_equilibrium
 from underact.grasp import Grasp
 from underact.grasping import initial_grasp
 
@@ -175,7 +175,7 @@ def test_weakly_active_limit_is_refused() -> None:
     theta1 = -alpha / (R + (R / 2) / 8)
     grasp = two_joint_finger(theta1 / 8)
     eq = solve_free(grasp, alpha)
-    assert eq.converged and eq.active_limits == ("j2 upper",)
+    assert eq.converged and eq.active_limits.labels == ("j2 upper",)
     with pytest.raises(SensitivityUndefined, match=r"weakly active limit.*j2 upper"):
         analyse_sensitivity(eq)
 
@@ -196,7 +196,7 @@ def test_dependent_constraints_are_refused() -> None:
 
 def test_unconverged_equilibrium_is_refused(pinch: tuple[Grasp, Equilibrium]) -> None:
     _, eq = pinch
-    bad = replace(eq, converged=False, status="max_iterations", reason="test")
+    bad = replace(eq, converged=False, status=Status.MAX_ITERATIONS, reason="test")
     with pytest.raises(SensitivityUndefined, match="equilibrium"):
         analyse_sensitivity(bad)
 

@@ -34,6 +34,7 @@ _EXPORTS = {
     "ModelError": "underact.errors",
     "build_equilibrium": "underact.equilibrium",
     "solve_equilibrium": "underact.equilibrium",
+    "solve_equilibria": "underact.equilibrium",
     "SolverSettings": "underact.equilibrium",
     "Equilibrium": "underact.equilibrium",
     "EquilibriumProblem": "underact.equilibrium",
@@ -82,6 +83,7 @@ __all__ = [
     "load_hand",
     "mobility",
     "parse_object",
+    "solve_equilibria",
     "solve_equilibrium",
 ]
 
@@ -97,6 +99,7 @@ if TYPE_CHECKING:
         EquilibriumProblem,
         SolverSettings,
         build_equilibrium,
+        solve_equilibria,
         solve_equilibrium,
     )
     from underact.errors import (

@@ -18,6 +18,7 @@ with Jacobians ``Ω`` and ``A`` (eq. 4).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -145,6 +146,11 @@ class Grasp:
         self.G[hand.object_v_indices, self.object_v] = np.eye(hand.object_nv)
         self.coordinates = self._coordinates()
         self.n_contact_rows = sum(c.rows for c in self.contacts)
+        starts = np.cumsum([0] + [c.rows for c in self.contacts])
+        #: Each contact's rows in ``ω``, ``Ω`` and ``λ`` (contact order), computed once.
+        self.contact_rows: tuple[slice, ...] = tuple(
+            slice(int(a), int(b)) for a, b in itertools.pairwise(starts)
+        )
         self._limits: tuple[FloatArray, FloatArray] | None = None
         self._pin_data = hand.pin_model.createData()
         # the frames the contacts and tendons read (fixed once they are bound), with supports
@@ -283,10 +289,8 @@ class Grasp:
     def contact_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         """``Σ_i λ_i ∇²ω_i`` over every contact row."""
         out = np.zeros((*state.shape, self.nv, self.nv))
-        start = 0
-        for c in self.contacts:
-            out += c.curvature(state, lam[..., start : start + c.rows])
-            start += c.rows
+        for c, rows in zip(self.contacts, self.contact_rows, strict=True):
+            out += c.curvature(state, lam[..., rows])
         return out
 
     def tendon_lengths(self, state: KinematicState) -> FloatArray:

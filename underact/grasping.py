@@ -116,7 +116,7 @@ def close_on_object(
             f"{c.pad.name} {g * 1e3:.3g} mm" for c, g in zip(grasp.contacts, gaps, strict=True)
         )
         + f" after {max_iterations} Newton steps on the tendons (active limits: "
-        + (", ".join(eq.active_limits) or "none")
+        + (", ".join(eq.active_limits.labels) or "none")
         + ")"
     )
 

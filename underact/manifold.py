@@ -1,10 +1,10 @@
-r"""The reachable manifold (paper §4.3, METHOD §9) and actuator paths (Fig. 13).
+r"""The reachable manifold (paper §4.3; docs/derivations.md) and actuator paths (Fig. 13).
 
 :func:`map_manifold` explores a grid of tendon inputs breadth-first from the initial grasp:
 each neighbour ``α ± h e_i`` is solved warm-started from its parent's equilibrium (moved by a
-predictor built from ``∂q/∂α``) and joins
-the map when it is a stable grasp (METHOD §5) — and, when asked, when its friction cost is at
-most ``max_friction``; its neighbours are then queued. Every node visited is recorded, the
+predictor built from ``∂q/∂α``) and joins the map when it is a stable grasp
+(docs/derivations.md, "Stability") — and, when asked, when its friction cost is at most
+``max_friction``; its neighbours are then queued. Every node visited is recorded, the
 rejected ones with the reason. :func:`follow` drives the tendons along a piecewise-linear path
 with continuation and reports where the grasp is lost.
 
@@ -26,15 +26,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.analysis.stability import MIN_NORMAL_FORCE, RANK_RTOL, analyse_stability
+from underact.analysis.judge import REASONS, NodeResult, judge, judge_batch
 from underact.equilibrium import (
-    BatchSolution,
     Equilibrium,
     EquilibriumProblem,
     SolverSettings,
     build_equilibrium,
-    kkt_matrix,
-    solve_batch,
+    solve_equilibria,
     solve_equilibrium,
 )
 from underact.errors import InvalidArgumentError, UnderactError
@@ -46,8 +44,22 @@ FloatArray = NDArray[np.float64]
 #: Version of the map file layout.
 MAP_FORMAT_VERSION = 1
 
-#: Why a node was rejected (``""`` for a node in the map).
-REASONS = ("normal force lost", "unstable", "limit", "singular", "not converged", "friction")
+# REASONS (why a node was rejected; the strings map files store), NodeResult, judge and
+# judge_batch are defined with the judge, underact.analysis.judge, and re-exported here.
+__all__ = [
+    "MAP_FORMAT_VERSION",
+    "REASONS",
+    "MapFileError",
+    "NodeResult",
+    "ReachableMap",
+    "Trajectory",
+    "follow",
+    "judge",
+    "judge_batch",
+    "map_manifold",
+    "package_versions",
+    "parse_path",
+]
 
 
 class MapFileError(UnderactError):
@@ -335,180 +347,6 @@ def _package_versions() -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
-@dataclass(frozen=True)
-class NodeResult:
-    """One grid node solved and judged: the equilibrium and why it is rejected (``""``: kept)."""
-
-    equilibrium: Equilibrium
-    reason: str
-    friction: float
-    margin: float
-    min_normal: float
-    dq_dalpha: FloatArray | None = None
-    clearance: float = float("nan")
-
-
-def _tangent(S: FloatArray, J: FloatArray, n_tendons: int, m_contact: int) -> FloatArray | None:
-    """``∂q/∂α`` from the KKT system (10) at judged nodes, for the next nodes' first guess:
-    ``S`` (..., nv, nv), ``J`` (..., m, nv) → (..., nv, n_tendons); ``None`` where singular
-    (for a batch: if any node's system is; those nodes' children start from the parent)."""
-    nv, nj = S.shape[-1], J.shape[-2]
-    rhs = np.zeros((nv + nj, n_tendons))
-    rhs[nv + m_contact + np.arange(n_tendons), np.arange(n_tendons)] = 1.0
-    try:
-        return np.asarray(np.linalg.solve(kkt_matrix(S, J), rhs)[..., :nv, :], dtype=np.float64)
-    except np.linalg.LinAlgError:
-        return None
-
-
-def judge(eq: Equilibrium, *, max_friction: float | None = None) -> NodeResult:
-    """Classify an equilibrium as a map node (METHOD §5 and §9).
-
-    Rejected, in this order of precedence: ``not converged`` (or ``limit`` when the tendons
-    cannot be moved within the joint limits), ``singular`` (dependent constraints),
-    ``unstable`` (``Zᵀ S Z`` not positive definite), ``normal force lost``, ``limit`` (a joint
-    or pad limit active: the contact at a pad's end, a joint on its stop), ``friction`` (``f``
-    above ``max_friction``).
-    """
-    nan = float("nan")
-    if not eq.converged:
-        reason = "limit" if "infeasible" in eq.reason else "not converged"
-        return NodeResult(eq, reason, nan, nan, nan)
-    st = analyse_stability(eq)
-    margin = st.condition("positive reduced stiffness").margin
-    normals = [f.normal for f in st.forces]
-    weakest = float(min(normals)) if normals else nan
-    reason = ""
-    if not st.condition("independent constraints").satisfied:
-        reason = "singular"
-    elif not st.condition("positive reduced stiffness").satisfied:
-        reason = "unstable"
-    elif not st.condition("normal forces push").satisfied:
-        reason = "normal force lost"
-    elif eq.active_limits or not st.condition("within limits").satisfied:
-        reason = "limit"
-    elif max_friction is not None and not st.friction_cost <= max_friction:
-        reason = "friction"
-    tangent = None
-    if reason == "":
-        g = eq.problem.grasp
-        tangent = _tangent(
-            st.pseudo_stiffness, st.active_jacobian, len(g.tendons), g.n_contact_rows
-        )
-    gap = st.finger_clearance[0] if st.finger_clearance is not None else float("nan")
-    return NodeResult(eq, reason, st.friction_cost, margin, weakest, tangent, gap)
-
-
-def judge_batch(
-    solutions: Sequence[BatchSolution | Equilibrium], *, max_friction: float | None = None
-) -> list[NodeResult]:
-    """:func:`judge` for the results of :func:`~underact.equilibrium.solve_batch`, vectorised.
-
-    Solutions of the batch's fast path with independent constraints are judged together from
-    the pseudo-stiffness, Jacobian and forces the solver left (the same conditions and
-    thresholds as :func:`~underact.analysis.stability.analyse_stability`, the active limits
-    joining the constraints); every other result goes through :func:`judge`.
-    """
-    out: list[NodeResult | None] = [None] * len(solutions)
-    fast = [i for i, r in enumerate(solutions) if isinstance(r, BatchSolution)]
-    if fast:
-        picked = [solutions[i] for i in fast]
-        assert all(isinstance(r, BatchSolution) for r in picked)
-        batch: list[BatchSolution] = picked  # type: ignore[assignment]
-        for i, node in zip(fast, _judge_fast(batch, max_friction), strict=True):
-            out[i] = node
-    for i, r in enumerate(solutions):
-        if out[i] is None:
-            eq = r.equilibrium if isinstance(r, BatchSolution) else r
-            out[i] = judge(eq, max_friction=max_friction)
-    return [r for r in out if r is not None]
-
-
-def _judge_fast(
-    batch: Sequence[BatchSolution], max_friction: float | None
-) -> list[NodeResult | None]:
-    g = batch[0].equilibrium.problem.grasp
-    nv, n_t, m_c = g.nv, len(g.tendons), g.n_contact_rows
-    S = np.array([b.pseudo_stiffness for b in batch])
-    J = np.array([b.jacobian for b in batch])
-    q = np.array([b.equilibrium.q for b in batch])
-    # the active constraints [Ω; A; E] (E: rows of the active limits), grouped by their number
-    index = {label: i for i, label in enumerate(g.labels)}
-    held = [[index[t.rpartition(" ")[0]] for t in b.equilibrium.active_limits] for b in batch]
-    independent = np.zeros(len(batch), dtype=bool)
-    smallest = np.full(len(batch), np.inf)
-    for k in sorted({len(h) for h in held}):
-        group = np.array([i for i, h in enumerate(held) if len(h) == k])
-        rows = J[group]
-        if k:
-            limits = np.zeros((group.size, k, nv))
-            for r, i in enumerate(group):
-                limits[r, np.arange(k), held[i]] = 1.0
-            rows = np.concatenate([rows, limits], axis=1)
-        independent[group], smallest[group] = _reduced_stiffness(S[group], rows)
-    forces = [np.array([b.forces[k] for b in batch]) for k in range(len(g.contacts))]
-    if forces:
-        normal = np.stack([f[:, 0] for f in forces], axis=-1)
-        shear = np.stack([np.linalg.norm(f[:, 1:], axis=-1) for f in forces], axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(normal > 0, shear / np.where(normal > 0, normal, 1.0), np.inf)
-        weakest, friction = normal.min(axis=-1), ratio.max(axis=-1)
-    else:
-        weakest, friction = np.full(len(batch), np.inf), np.zeros(len(batch))
-    lo, hi = g.limits()
-    x = g.difference(g.initial_guess_zero(), q)
-    within = np.min(np.minimum(x - lo, hi - x), axis=-1) >= -1e-9  # inf where unlimited
-    reasons = np.full(len(batch), "", dtype=object)
-    reasons[~within | np.array([bool(h) for h in held])] = "limit"
-    if max_friction is not None:
-        reasons[(reasons == "") & ~(friction <= max_friction)] = "friction"
-    reasons[~(weakest > MIN_NORMAL_FORCE)] = "normal force lost"
-    reasons[~(smallest > 0.0)] = "unstable"
-    stable = np.flatnonzero(reasons == "")
-    tangents = np.full((len(batch), nv, n_t), np.nan)
-    if stable.size:
-        solved = _tangent(S[stable], J[stable], n_t, m_c)
-        if solved is not None:
-            tangents[stable] = solved
-    out: list[NodeResult | None] = []
-    q_pin = g.to_pinocchio(q)
-    predicts = ((reasons == "") & np.all(np.isfinite(tangents), axis=(1, 2))).tolist()
-    numbers = zip(friction.tolist(), smallest.tolist(), weakest.tolist(), strict=True)
-    for i, (b, (f, margin, normal)) in enumerate(zip(batch, numbers, strict=True)):
-        if not independent[i]:
-            out.append(None)  # dependent constraints: the full analysis says how
-            continue
-        gap = g.hand.finger_clearance(q_pin[i])
-        out.append(
-            NodeResult(
-                b.equilibrium,
-                reasons[i],
-                f,
-                margin,
-                normal,
-                tangents[i] if predicts[i] else None,
-                gap[0] if gap is not None else float("nan"),
-            )
-        )
-    return out
-
-
-def _reduced_stiffness(S: FloatArray, J: FloatArray) -> tuple[NDArray[np.bool_], FloatArray]:
-    """Whether the rows of each ``J`` (B, m, nv) are independent, and the smallest eigenvalue
-    of ``Zᵀ S Z`` on their null space (``inf`` when there is none)."""
-    m, nv = J.shape[1], J.shape[2]
-    if m > nv:
-        return np.zeros(len(J), dtype=bool), np.full(len(J), np.inf)
-    sv = np.linalg.svd(J, compute_uv=False)
-    independent = sv[:, -1] > RANK_RTOL * sv[:, 0]
-    if m == nv:
-        return independent, np.full(len(J), np.inf)
-    # null(J) from a complete QR of Jᵀ: the same space as the SVD's where J has full rank
-    # (elsewhere the node is judged by the full analysis)
-    basis = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0][:, :, m:]
-    return independent, np.linalg.eigvalsh(np.swapaxes(basis, -1, -2) @ S @ basis)[:, 0]
-
-
 def _predict(
     grasp: Grasp,
     frontier: Sequence[tuple[tuple[int, ...], int, FloatArray, FloatArray | None]],
@@ -596,8 +434,9 @@ def map_manifold(
     or the cubic through the parent and the node behind it); it joins the map when
     :func:`judge` keeps it, and then its ``2 n_tendons`` neighbours are queued (each grid node
     is visited once). The search goes level by level, each level's nodes solved as one batch
-    (:func:`~underact.equilibrium.solve_batch`, :func:`judge_batch`); the visiting order and the
-    parents are those of a node-by-node breadth-first search.
+    (:func:`~underact.equilibrium.solve_equilibria`,
+    :func:`~underact.analysis.judge.judge_batch`); the visiting order and the parents are those
+    of a node-by-node breadth-first search.
     """
     if not step > 0:
         raise InvalidArgumentError(f"--step {step:g} m: must be > 0")
@@ -661,7 +500,7 @@ def map_manifold(
         ]
         if observe is not None:
             observe(problems)
-        nodes = judge_batch(solve_batch(problems), max_friction=max_friction)
+        nodes = judge_batch(solve_equilibria(problems), max_friction=max_friction)
         previous = {c: (q, t) for c, _, q, t in frontier if t is not None}
         frontier = []
         for nb, k, node in zip(cells, parents, nodes, strict=True):

@@ -128,7 +128,7 @@ class Report:
             },
             "equilibrium": {
                 "converged": eq.converged,
-                "status": eq.status,
+                "status": eq.status.value,
                 "reason": eq.reason,
                 "iterations": eq.iterations,
                 "stationarity": eq.stationarity,
@@ -137,7 +137,7 @@ class Report:
                     k: conv(v, pose_units.get(k, "1")) for k, v in self.object_pose().items()
                 },
                 "coordinates": coords,
-                "active_limits": list(eq.active_limits),
+                "active_limits": list(eq.active_limits.labels),
                 "energy": eq.energy,
                 "settings": eq.settings.__dict__,
             },

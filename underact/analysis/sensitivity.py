@@ -1,4 +1,4 @@
-r"""Local sensitivity of an equilibrium (METHOD §6, paper eqs. 10–14).
+r"""Local sensitivity of an equilibrium (docs/derivations.md; paper eqs. 10–14).
 
 Differentiating the equilibrium (5) with the active constraints ``J = [Ω; A; E]`` gives
 
@@ -26,7 +26,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.analysis.stability import Stability, active_contacts, analyse_stability
+from underact.analysis.stability import (
+    ConditionName,
+    Stability,
+    active_contacts,
+    analyse_stability,
+)
 from underact.equilibrium import Equilibrium, kkt_matrix
 from underact.errors import UnderactError
 
@@ -114,14 +119,16 @@ def analyse_sensitivity(eq: Equilibrium, stability: Stability | None = None) -> 
     """
     g = eq.problem.grasp
     stability = stability or analyse_stability(eq)
-    for name in ("equilibrium", "independent constraints", "positive reduced stiffness"):
+    for name in (
+        ConditionName.EQUILIBRIUM,
+        ConditionName.INDEPENDENT_CONSTRAINTS,
+        ConditionName.POSITIVE_REDUCED_STIFFNESS,
+    ):
         cond = stability.condition(name)
         if not cond.satisfied:
-            raise SensitivityUndefined(name, cond.detail)
+            raise SensitivityUndefined(name.value, cond.detail)
     z = eq.limit_forces
-    for text in eq.active_limits:
-        label = text.rpartition(" ")[0]
-        i = g.labels.index(label)
+    for i, text in zip(eq.active_limits.index.tolist(), eq.active_limits.labels, strict=True):
         scale = max(1.0, float(np.max(np.abs(eq.mu), initial=0.0)))
         if abs(z[i]) < 1e-8 * scale:
             raise SensitivityUndefined(
@@ -218,21 +225,17 @@ def _force_labels(eq: Equilibrium) -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 def force_vector(grasp: Any, state: Any, lam: FloatArray) -> FloatArray:
     """Stack each contact's ``(normal, signed shear components)`` [N]."""
-    out: list[FloatArray] = []
-    start = 0
-    for c in grasp.contacts:
-        out.append(c.force_components(state, lam[start : start + c.rows]))
-        start += c.rows
+    out: list[FloatArray] = [
+        c.force_components(state, lam[sl])
+        for c, sl in zip(grasp.contacts, grasp.contact_rows, strict=True)
+    ]
     return np.concatenate(out) if out else np.zeros(0)
 
 
 def _force_rates(eq: Equilibrium, state: Any, dq: FloatArray, dlam: FloatArray) -> FloatArray:
     """``∂F/∂q δq + ∂F/∂λ δλ`` for each column: the rates of the normal and shear forces."""
     blocks = []
-    start = 0
-    for c in active_contacts(eq):
-        lam_c = eq.lam[start : start + c.rows]
-        fq, fl = c.force_jacobian(state, lam_c)
-        blocks.append(fq @ dq + fl @ dlam[start : start + c.rows])
-        start += c.rows
+    for c, sl in zip(active_contacts(eq), eq.problem.grasp.contact_rows, strict=False):
+        fq, fl = c.force_jacobian(state, eq.lam[sl])
+        blocks.append(fq @ dq + fl @ dlam[sl])
     return np.vstack(blocks) if blocks else np.zeros((0, dq.shape[1]))

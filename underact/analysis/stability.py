@@ -1,22 +1,28 @@
-r"""Stability of an equilibrium (METHOD §5, paper eqs. 7 and 9) and the friction cost (21).
+r"""Stability of an equilibrium (docs/derivations.md, "Stability"; paper eqs. 7 and 9) and the
+friction cost (21).
 
 A configuration is a stable grasp when
 
 1. the equilibrium residuals are within tolerance;
-2. the active constraints ``J = [Ω; A; E]`` (``E``: rows of the active limits) have full row
-   rank — the constraints are independent;
+2. the active constraints ``J = [Ω; A; E]`` (``E``: rows of the held coordinates and of the
+   active limits) have full row rank — the constraints are independent;
 3. the reduced pseudo-stiffness ``Zᵀ S Z`` is positive definite, ``Z`` a basis of ``null(J)``;
 4. every contact's normal force pushes;
 5. every joint and pad coordinate is within its limits.
 
-Each condition is reported with its margin (how far it is from failing, in its own unit).
+:func:`stability_core` computes the numbers behind these conditions on arrays, for a batch of
+equilibria, from the KKT data the solver left (:class:`~underact.equilibrium.KKTData`);
+:func:`analyse_stability` (labels, margins, details for one equilibrium) and the map's node
+judge (:mod:`underact.analysis.judge`) are both built on it.
 The friction cost is ``f = max_i |λ_S,i| / λ_N,i``, the friction coefficient the grasp needs.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from enum import Enum
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +37,21 @@ FloatArray = NDArray[np.float64]
 MIN_NORMAL_FORCE = 1e-6
 #: Singular values of ``J`` below this fraction of the largest count as zero.
 RANK_RTOL = 1e-9
+#: A coordinate this far past its limit [m or rad] still counts as within it.
+LIMIT_SLACK = 1e-9
+
+
+class ConditionName(str, Enum):
+    """The stability conditions, in the order :func:`analyse_stability` reports them."""
+
+    EQUILIBRIUM = "equilibrium"
+    INDEPENDENT_CONSTRAINTS = "independent constraints"
+    POSITIVE_REDUCED_STIFFNESS = "positive reduced stiffness"
+    NORMAL_FORCES_PUSH = "normal forces push"
+    WITHIN_LIMITS = "within limits"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 @dataclass(frozen=True)
@@ -75,7 +96,7 @@ class Stability:
     finger_clearance: tuple[float, str] | None = None
 
     def condition(self, name: str) -> Condition:
-        """The condition called ``name``."""
+        """The condition called ``name`` (a :class:`ConditionName` or its string)."""
         for c in self.conditions:
             if c.name == name:
                 return c
@@ -87,6 +108,144 @@ class Stability:
         return tuple(c.name for c in self.conditions if not c.satisfied)
 
 
+class StabilityCore(NamedTuple):
+    """The numbers behind the stability conditions for a batch of ``B`` equilibria.
+
+    Attributes:
+        independent: Whether ``J = [Ω; A; E]`` has full row rank (``(B,)``).
+        rank_ratio: ``σ_min / σ_max`` of ``J`` (0 with more rows than coordinates).
+        smallest_eigenvalue: Smallest eigenvalue of ``Zᵀ S Z`` (``inf`` without free motion).
+        weakest_normal: Smallest contact normal force [N] (``inf`` without contacts).
+        friction_cost: ``f`` of eq. 21 (``inf`` where a normal force is not positive).
+        limit_clearance: Least distance to a limit of the coordinates not held [m or rad]
+            (``inf`` without limits); ``limit_at`` its coordinate index (−1 if none).
+        active_jacobian: Each ``J``; ``null_basis`` each ``Z``; ``reduced`` each ``Zᵀ S Z``.
+        singular_values: Each ``J``'s singular values (largest first).
+    """
+
+    independent: NDArray[np.bool_]
+    rank_ratio: FloatArray
+    smallest_eigenvalue: FloatArray
+    weakest_normal: FloatArray
+    friction_cost: FloatArray
+    limit_clearance: FloatArray
+    limit_at: NDArray[np.int64]
+    active_jacobian: list[FloatArray]
+    null_basis: list[FloatArray]
+    reduced: list[FloatArray]
+    singular_values: list[FloatArray]
+
+
+def active_rows(eq: Equilibrium, jacobian: FloatArray) -> tuple[FloatArray, tuple[str, ...]]:
+    """``J = [Ω; A; E]`` from the imposed rows ``[Ω; A]``, with the labels of its rows: ``E``
+    the unit rows of the held coordinates, then of the active limits (not held)."""
+    g = eq.problem.grasp
+    labels = list(g.constraint_labels)
+    if not eq.problem.use_contacts:
+        labels = labels[g.n_contact_rows :]
+    fixed = sorted(set(eq.problem.fixed))
+    limits = eq.active_limits
+    keep = [k for k, i in enumerate(limits.index.tolist()) if i not in fixed]
+    index = fixed + [int(limits.index[k]) for k in keep]
+    E = np.zeros((len(index), g.nv))
+    E[np.arange(len(index)), index] = 1.0
+    labels += [f"{g.labels[i]} held" for i in fixed]
+    labels += [
+        f"{g.labels[int(limits.index[k])]} at {'upper' if limits.upper[k] else 'lower'} limit"
+        for k in keep
+    ]
+    return np.vstack([jacobian, E]), tuple(labels)
+
+
+def stability_core(
+    equilibria: Sequence[Equilibrium], *, rank_rtol: float = RANK_RTOL
+) -> StabilityCore:
+    """Rank, reduced stiffness, forces, friction and limit clearance of each equilibrium, from
+    the KKT data its solver left; vectorised over the equilibria of one problem shape (grasp,
+    held coordinates, number of active rows).
+    """
+    n = len(equilibria)
+    data = [eq.kkt_data() for eq in equilibria]
+    J_all = [active_rows(eq, d.jacobian)[0] for eq, d in zip(equilibria, data, strict=True)]
+    independent = np.zeros(n, dtype=bool)
+    ratio = np.zeros(n)
+    smallest = np.full(n, np.inf)
+    bases: list[FloatArray] = [np.zeros((0, 0))] * n
+    reduced: list[FloatArray] = [np.zeros((0, 0))] * n
+    singular: list[FloatArray] = [np.zeros(0)] * n
+    weakest = np.full(n, np.inf)
+    friction = np.zeros(n)
+    clearance = np.full(n, np.inf)
+    at = np.full(n, -1, dtype=np.int64)
+    groups: dict[tuple[int, tuple[int, ...], int, int], list[int]] = {}
+    for i, (eq, J) in enumerate(zip(equilibria, J_all, strict=True)):
+        key = (id(eq.problem.grasp), eq.problem.fixed, len(data[i].forces), J.shape[0])
+        groups.setdefault(key, []).append(i)
+    for members in groups.values():
+        idx = np.array(members)
+        first = equilibria[members[0]]
+        g = first.problem.grasp
+        J = np.array([J_all[i] for i in members])
+        S = np.array([data[i].pseudo_stiffness for i in members])
+        m, nv = J.shape[1:]
+        _, sv, vh = np.linalg.svd(J, full_matrices=True)
+        if sv.shape[-1] == 0:
+            full = np.full(len(members), m <= nv)
+            rank = np.zeros(len(members), dtype=np.int64)
+            r_ratio = np.ones(len(members))
+        else:
+            full = (m <= nv) & (sv[:, -1] > rank_rtol * sv[:, 0])
+            rank = np.sum(sv > rank_rtol * sv[:, :1], axis=-1)
+            r_ratio = sv[:, -1] / sv[:, 0] if m <= nv else np.zeros(len(members))
+        independent[idx], ratio[idx] = full, r_ratio
+        V = np.swapaxes(vh, -1, -2)
+        # null(J): the right singular vectors past the rank (SciPy's null_space rule)
+        for r in np.unique(rank).tolist():
+            sub = np.flatnonzero(rank == r)
+            Z = V[sub][:, :, r:]
+            red = np.swapaxes(Z, -1, -2) @ S[sub] @ Z
+            if nv > r:
+                smallest[idx[sub]] = np.linalg.eigvalsh(red)[:, 0]
+            for k, i in enumerate(idx[sub].tolist()):
+                bases[i], reduced[i] = Z[k], red[k]
+        for k, i in enumerate(members):
+            singular[i] = sv[k]
+        # forces: (normal, tangential…) per contact
+        if data[members[0]].forces:
+            per_contact = [
+                np.array([data[i].forces[c] for i in members])
+                for c in range(len(data[members[0]].forces))
+            ]
+            normal = np.stack([f[:, 0] for f in per_contact], axis=-1)
+            shear = np.stack([np.linalg.norm(f[:, 1:], axis=-1) for f in per_contact], axis=-1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                costs = np.where(normal > 0, shear / np.where(normal > 0, normal, 1.0), np.inf)
+            weakest[idx], friction[idx] = normal.min(axis=-1), costs.max(axis=-1)
+        # limit clearance of the coordinates not held
+        lo, hi = g.limits()
+        x = g.difference(g.initial_guess_zero(), np.array([equilibria[i].q for i in members]))
+        gap = np.minimum(x - lo, hi - x)
+        gap[:, list(first.problem.fixed)] = np.inf
+        gap = np.where(np.isfinite(gap), gap, np.inf)
+        k = np.argmin(gap, axis=-1)
+        least = gap[np.arange(len(members)), k]
+        clearance[idx] = least
+        at[idx] = np.where(np.isfinite(least), k, -1)
+    return StabilityCore(
+        independent,
+        ratio,
+        smallest,
+        weakest,
+        friction,
+        clearance,
+        at,
+        J_all,
+        bases,
+        reduced,
+        singular,
+    )
+
+
 def active_contacts(eq: Equilibrium) -> list[Any]:
     """The contacts whose rows the equilibrium imposed (none for a free hand)."""
     return list(eq.problem.grasp.contacts) if eq.problem.use_contacts else []
@@ -94,12 +253,10 @@ def active_contacts(eq: Equilibrium) -> list[Any]:
 
 def contact_forces(eq: Equilibrium, state: KinematicState) -> tuple[ContactForce, ...]:
     """Each imposed contact's force on the object, split into normal and shear."""
-    out = []
-    start = 0
-    for c in active_contacts(eq):
-        out.append(c.split_force(state, eq.lam[start : start + c.rows]))
-        start += c.rows
-    return tuple(out)
+    rows = eq.problem.grasp.contact_rows
+    return tuple(
+        c.split_force(state, eq.lam[sl]) for c, sl in zip(active_contacts(eq), rows, strict=False)
+    )
 
 
 def friction_cost(forces: tuple[ContactForce, ...]) -> float:
@@ -113,29 +270,8 @@ def friction_cost(forces: tuple[ContactForce, ...]) -> float:
 def active_constraints(
     eq: Equilibrium, state: KinematicState
 ) -> tuple[FloatArray, tuple[str, ...]]:
-    """``J = [Ω; A; E]`` at ``eq`` with the labels of its rows."""
-    g = eq.problem.grasp
-    _, jac = eq.problem.constraints(state)
-    labels = list(g.constraint_labels)
-    if not eq.problem.use_contacts:
-        labels = labels[g.n_contact_rows :]
-    rows = [jac]
-    fixed = set(eq.problem.fixed)
-    for i in sorted(fixed):
-        e = np.zeros((1, g.nv))
-        e[0, i] = 1.0
-        rows.append(e)
-        labels.append(f"{g.labels[i]} held")
-    for text in eq.active_limits:
-        label, _, side = text.rpartition(" ")
-        i = g.labels.index(label)
-        if i in fixed:
-            continue
-        e = np.zeros((1, g.nv))
-        e[0, i] = 1.0
-        rows.append(e)
-        labels.append(f"{label} at {side} limit")
-    return np.vstack(rows), tuple(labels)
+    """``J = [Ω; A; E]`` at ``eq`` with the labels of its rows (see :func:`active_rows`)."""
+    return active_rows(eq, eq.problem.constraints(state)[1])
 
 
 def analyse_stability(
@@ -145,7 +281,8 @@ def analyse_stability(
     rank_rtol: float = RANK_RTOL,
     check_clearance: bool = True,
 ) -> Stability:
-    """Evaluate the conditions of METHOD §5 at the equilibrium ``eq``.
+    """Evaluate the stability conditions at the equilibrium ``eq`` (:func:`stability_core`
+    with the labels, margins and details).
 
     Args:
         eq: A solved equilibrium (converged or not: the first condition says).
@@ -157,16 +294,16 @@ def analyse_stability(
     """
     g = eq.problem.grasp
     s = eq.settings
-    state = eq.kinematics()
-    S = eq.problem.lagrangian_hessian(state, eq.lam, eq.mu)
-    S = 0.5 * (S + S.T)
-    J, labels = active_constraints(eq, state)
+    core = stability_core([eq], rank_rtol=rank_rtol)
+    data = eq.kkt_data()
+    S = data.pseudo_stiffness
+    J, labels = active_rows(eq, data.jacobian)
     conditions = []
 
     worst = max(eq.stationarity / s.stationarity_tol, eq.constraint_violation / s.constraint_tol)
     conditions.append(
         Condition(
-            "equilibrium",
+            ConditionName.EQUILIBRIUM.value,
             eq.converged,
             float(1.0 - worst),
             "1 (fraction of tolerance left)",
@@ -174,28 +311,21 @@ def analyse_stability(
             f"violation {eq.constraint_violation:.3g} (tol {s.constraint_tol:.1g}); {eq.reason}",
         )
     )
-
-    _, sv, vh = np.linalg.svd(J, full_matrices=True)
-    full_rank = J.shape[0] <= J.shape[1] and sv[-1] > rank_rtol * sv[0]
+    sv = core.singular_values[0]
     conditions.append(
         Condition(
-            "independent constraints",
-            bool(full_rank),
-            float(sv[-1] / sv[0]) if J.shape[0] <= J.shape[1] else 0.0,
+            ConditionName.INDEPENDENT_CONSTRAINTS.value,
+            bool(core.independent[0]),
+            float(core.rank_ratio[0]),
             "1 (σ_min/σ_max of [Ω; A; limits])",
             f"{J.shape[0]} active rows, {g.nv} coordinates, σ_min {sv[-1]:.3g}",
         )
     )
-
-    # null(J): the right singular vectors past the rank (SciPy's null_space, rcond=rank_rtol)
-    rank = int(np.sum(sv > rank_rtol * sv[0])) if sv.size else 0
-    Z = vh[rank:].T
-    reduced = Z.T @ S @ Z
-    eig = np.linalg.eigvalsh(reduced) if Z.shape[1] else np.zeros(0)
-    smallest = float(eig[0]) if eig.size else np.inf
+    Z, reduced = core.null_basis[0], core.reduced[0]
+    smallest = float(core.smallest_eigenvalue[0])
     conditions.append(
         Condition(
-            "positive reduced stiffness",
+            ConditionName.POSITIVE_REDUCED_STIFFNESS.value,
             bool(smallest > 0.0),
             smallest,
             "N·m/rad (mixed: smallest eigenvalue of ZᵀSZ)",
@@ -203,12 +333,12 @@ def analyse_stability(
         )
     )
 
-    forces = contact_forces(eq, state)
-    normals = [f.normal for f in forces]
-    weakest = float(min(normals)) if normals else np.inf
+    state = eq.kinematics() if active_contacts(eq) else None
+    forces = contact_forces(eq, state) if state is not None else ()
+    weakest = float(core.weakest_normal[0])
     conditions.append(
         Condition(
-            "normal forces push",
+            ConditionName.NORMAL_FORCES_PUSH.value,
             bool(weakest > min_normal_force),
             weakest - min_normal_force,
             "N",
@@ -220,21 +350,16 @@ def analyse_stability(
         )
     )
 
-    lo, hi = g.limits()
-    x = g.difference(g.initial_guess_zero(), eq.q)
-    clearance = np.minimum(x - lo, hi - x)
-    finite = np.isfinite(clearance)
-    free = [i for i in np.flatnonzero(finite) if i not in eq.problem.fixed]
-    least = float(np.min(clearance[free])) if free else np.inf
-    at = g.labels[free[int(np.argmin(clearance[free]))]] if free else "—"
+    least = float(core.limit_clearance[0])
+    at = g.labels[int(core.limit_at[0])] if core.limit_at[0] >= 0 else "—"
     conditions.append(
         Condition(
-            "within limits",
-            bool(least >= -1e-9),
+            ConditionName.WITHIN_LIMITS.value,
+            bool(least >= -LIMIT_SLACK),
             least,
             "m or rad",
             f"least clearance at {at}"
-            + (f"; active: {', '.join(eq.active_limits)}" if eq.active_limits else ""),
+            + (f"; active: {', '.join(eq.active_limits.labels)}" if eq.active_limits else ""),
         )
     )
     return Stability(
@@ -247,5 +372,5 @@ def analyse_stability(
         active_labels=labels,
         null_basis=Z,
         reduced_stiffness=reduced,
-        finger_clearance=g.hand.finger_clearance(state.q_pin) if check_clearance else None,
+        finger_clearance=g.hand.finger_clearance(g.to_pinocchio(eq.q)) if check_clearance else None,
     )

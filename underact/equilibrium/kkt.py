@@ -1,0 +1,130 @@
+r"""The KKT system of an SQP step, its one factorisation and the one convexity rule.
+
+Everything here works over a leading batch axis ``(B, …)``; a single problem is a batch of one
+(docs/derivations.md, "The equilibrium solver").
+
+* :func:`kkt_matrix` assembles ``K = [[W, Jᵀ], [J, 0]]``.
+* :func:`solve_kkt` solves ``K x = r`` by LU and refuses a row whose ``K`` is ill-conditioned:
+  the reciprocal 1-norm condition number ``1 / (‖K‖₁ ‖K⁻¹‖₁)`` below machine precision, or a
+  residual above ``10⁻⁹ (1 + ‖r‖∞)`` — the one ill-conditioning rule of the solver.
+* :func:`null_space` is the orthonormal basis of ``null(J)`` from the SVD, rank by singular
+  values above ``max(m, n) · ε · σ_max`` (SciPy's ``null_space`` rule), and
+  :func:`convexify` the one convexity rule: where the reduced Hessian ``Zᵀ W Z`` has an
+  eigenvalue below the floor, ``W`` is shifted by ``(floor − λ_min) I``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+_EPS = float(np.finfo(float).eps)
+
+
+def kkt_matrix(W: FloatArray, J: FloatArray) -> FloatArray:
+    """``[[W, Jᵀ], [J, 0]]``, over the last two axes (a batch of them too)."""
+    n, m = W.shape[-1], J.shape[-2]
+    kkt = np.zeros((*W.shape[:-2], n + m, n + m))
+    kkt[..., :n, :n] = W
+    kkt[..., :n, n:] = J.swapaxes(-1, -2)
+    kkt[..., n:, :n] = J
+    return kkt
+
+
+def _inverse_rows(A: FloatArray) -> FloatArray:
+    """``A⁻¹`` for a batch ``(B, n, n)``; rows whose matrix is exactly singular come back NaN
+    instead of failing the batch."""
+    try:
+        return np.asarray(np.linalg.inv(A), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        out = np.full(A.shape, np.nan)
+        for i in range(len(A)):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[i] = np.linalg.inv(A[i])
+        return out
+
+
+def solve_kkt(K: FloatArray, rhs: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """``K⁻¹ r`` for a batch ``K`` ``(B, n, n)``, ``r`` ``(B, n)``, and which rows are solved.
+
+    A row is refused (``False``; its solution is not to be used) when ``K`` is singular or
+    ill-conditioned: reciprocal 1-norm condition below machine precision, or a residual above
+    ``10⁻⁹ (1 + ‖r‖∞)``.
+    """
+    inverse = _inverse_rows(K)
+    sol = (inverse @ rhs[..., None])[..., 0]
+    norm = np.max(np.sum(np.abs(K), axis=-2), axis=-1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        norm_inv = np.max(np.sum(np.abs(inverse), axis=-2), axis=-1)
+        rcond = 1.0 / (norm * norm_inv)
+        residual = np.max(np.abs((K @ sol[..., None])[..., 0] - rhs), axis=-1)
+    solved = np.all(np.isfinite(sol), axis=-1) & (rcond >= _EPS)
+    solved &= residual <= 1e-9 * (1.0 + np.max(np.abs(rhs), axis=-1))
+    return np.where(solved[:, None], sol, 0.0), solved
+
+
+def null_space(J: FloatArray) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
+    """Orthonormal bases of ``null(J)`` for a batch ``J`` ``(B, m, n)``.
+
+    Returns the right singular vectors ``V`` ``(B, n, n)`` (columns), each row's rank (singular
+    values above ``max(m, n) · ε · σ_max``) and the singular values ``(B, min(m, n))``; the
+    basis of row ``b`` is ``V[b, :, rank[b]:]``.
+    """
+    n_batch, m, n = J.shape
+    if m == 0:
+        return (
+            np.broadcast_to(np.eye(n), (n_batch, n, n)),
+            np.zeros(n_batch, np.int64),
+            np.zeros((n_batch, 0)),
+        )
+    _, sv, vh = np.linalg.svd(J, full_matrices=True)
+    tol = max(m, n) * _EPS * sv[:, 0]
+    rank = np.sum(sv > tol[:, None], axis=-1).astype(np.int64)
+    return np.swapaxes(vh, -1, -2), rank, sv
+
+
+def reduced_hessians(
+    W: FloatArray, basis: FloatArray, rank: NDArray[np.int64]
+) -> list[tuple[NDArray[np.int64], FloatArray]]:
+    """``Zᵀ W Z`` for each row, grouped by the null space's dimension: ``(rows, reduced)``
+    pairs, ``reduced`` ``(len(rows), k, k)`` (``k`` may be 0)."""
+    n = W.shape[-1]
+    out = []
+    for r in np.unique(rank).tolist():
+        rows = np.flatnonzero(rank == r)
+        Z = basis[rows][:, :, r:]
+        out.append(
+            (rows, np.swapaxes(Z, -1, -2) @ W[rows] @ Z if n > r else np.zeros((rows.size, 0, 0)))
+        )
+    return out
+
+
+def convexify(W: FloatArray, J: FloatArray, floor: float) -> FloatArray:
+    """Symmetrise each ``W`` and shift it so that ``Zᵀ W Z`` on ``null(J)`` has eigenvalues
+    ≥ ``floor``: ``W + (floor − λ_min) I`` where ``λ_min < floor``."""
+    W = 0.5 * (W + np.swapaxes(W, -1, -2))
+    n = W.shape[-1]
+    basis, rank, _ = null_space(J)
+    shift = np.zeros(len(W))
+    for rows, reduced in reduced_hessians(W, basis, rank):
+        k = reduced.shape[-1]
+        if k == 0:
+            continue
+        try:  # the usual case, every eigenvalue above the floor, settled by one Cholesky
+            np.linalg.cholesky(reduced - floor * np.eye(k))
+            continue
+        except np.linalg.LinAlgError:
+            pass
+        smallest = np.linalg.eigvalsh(reduced)[:, 0]
+        shift[rows] = np.where(smallest < floor, floor - smallest, 0.0)
+    if np.any(shift):
+        W = W + shift[:, None, None] * np.eye(n)
+    return W
+
+
+__all__ = ["convexify", "kkt_matrix", "null_space", "reduced_hessians", "solve_kkt"]

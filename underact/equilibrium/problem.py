@@ -1,0 +1,218 @@
+r"""The problem (20): an equilibrium's energy, constraints and limits, built before it is solved.
+
+For actuator inputs ``α`` the equilibrium is the constrained energy minimum
+
+.. math::  q^* = \arg\min_q V(q) - w^\top u \quad \text{s.t.}\quad ω(q) = 0,\; a(q) = α,\;
+           \ell \le q \le h ,
+
+with ``V`` the elastic energy, ``w`` a constant external wrench on the object and the box the
+joint and pad limits (docs/derivations.md, "The equilibrium solver"). Every function of ``q``
+here broadcasts over a leading batch axis: ``q`` ``(B, nq)`` with a batch state, ``alpha``
+``(B, n_t)`` for the rows of a batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from underact.errors import InvalidArgumentError
+from underact.grasp import Grasp
+from underact.kinematics import KinematicState
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Tolerances and limits of the SQP solver (all explicit; recorded in every result).
+
+    Attributes:
+        stationarity_tol: ``|∇V + Ωᵀλ + Aᵀμ + z|∞`` to reach [N·m/rad, N].
+        constraint_tol: ``|ω|∞`` and ``|a − α|∞`` to reach [m, rad].
+        max_iterations: SQP iterations before giving up.
+        qp_eps_abs: ProxSuite's absolute tolerance (its default 1e-5 is too loose).
+        qp_max_iter: ProxSuite outer iterations per QP (an infeasible QP it does not detect
+            stops here), and ``qp_max_iter_in`` its inner iterations (its defaults, 10000 and
+            1500, let one undetected infeasible QP run for seconds).
+        qp_tau_cuts: How many times an infeasible step's constraint correction is halved.
+        qp_accept_residual: A QP stopped at ``qp_max_iter`` with primal and dual residuals below
+            this (primal relative to the constraint residual) is taken as solved.
+        max_step: Largest step per coordinate [rad, m]: a longer QP step is shortened.
+        armijo: Sufficient-decrease constant of the line search.
+        min_step_fraction: Smallest line-search fraction before declaring failure.
+        curvature_floor: Smallest eigenvalue allowed for the reduced Hessian of the QP.
+    """
+
+    stationarity_tol: float = 1e-10
+    constraint_tol: float = 1e-12
+    max_iterations: int = 100
+    qp_eps_abs: float = 1e-13
+    qp_max_iter: int = 300
+    qp_max_iter_in: int = 100
+    qp_tau_cuts: int = 6
+    qp_accept_residual: float = 1e-8
+    max_step: float = 0.2
+    armijo: float = 1e-4
+    min_step_fraction: float = 1e-8
+    curvature_floor: float = 1e-8
+
+
+@dataclass(frozen=True)
+class EquilibriumProblem:
+    """The problem (20), built and inspectable before it is solved.
+
+    Attributes:
+        grasp: The grasp.
+        alpha: Actuator inputs ``α`` (tendon lengths [m]), one per tendon.
+        wrench: Constant external wrench on the object, world axes: planar
+            ``(f_x, f_y, τ_ψ)`` [N, N, N·m]; spatial ``(f_x, f_y, f_z, τ_x, τ_y, τ_z)`` [N, N·m]
+            (spatial torques must be zero: see :func:`build_equilibrium`).
+        guess: Starting configuration.
+        fixed: Tangent coordinates held at their value in ``guess``.
+        use_contacts: Whether the contact rows are imposed (``False`` for a free hand).
+        settings: Solver settings.
+    """
+
+    grasp: Grasp
+    alpha: FloatArray
+    wrench: FloatArray
+    guess: FloatArray
+    fixed: tuple[int, ...] = ()
+    use_contacts: bool = True
+    settings: SolverSettings = field(default_factory=SolverSettings)
+
+    @property
+    def free(self) -> NDArray[np.int64]:
+        """Indices of the tangent coordinates that move."""
+        mask = np.ones(self.grasp.nv, dtype=bool)
+        mask[list(self.fixed)] = False
+        return np.flatnonzero(mask)
+
+    # ------------------------------------------------------------------ functions of q
+    # Each broadcasts over a batch: ``q`` (B, nq) with a batch state, and ``alpha`` (B, n_t)
+    # in a batch (see :func:`~underact.equilibrium.solve_equilibria`).
+    def energy(self, q: FloatArray, state: KinematicState | None = None) -> Any:
+        """``V(q) − wᵀu`` [J] (``(B,)`` for a batch)."""
+        state = state or self.grasp.state(q, order=1)
+        value = self.grasp.energy(q) - self._object_position(state, q) @ self.wrench[:3]
+        return float(value) if np.ndim(value) == 0 else value
+
+    def _object_position(self, state: KinematicState, q: FloatArray) -> FloatArray:
+        g = self.grasp
+        if g.hand.motion == "planar":
+            return np.asarray(q)[..., g.object_q]
+        return state.position(g.hand.object_frame)  # spatial: forces only (torques are 0)
+
+    def energy_gradient(self, state: KinematicState) -> FloatArray:
+        """``∇(V − wᵀu)`` over the tangent coordinates."""
+        g = self.grasp
+        grad = g.energy_gradient(state.q)
+        if g.hand.motion == "planar":
+            grad[..., g.object_v] -= self.wrench
+        else:
+            jac = state.point_jacobian(g.hand.object_frame, np.zeros(3))
+            grad -= np.einsum("...ka,k->...a", jac, self.wrench[:3])
+        return grad
+
+    def energy_hessian(self, state: KinematicState) -> FloatArray:
+        """``∇²(V − wᵀu)``."""
+        g = self.grasp
+        hess = g.energy_hessian(state.q)
+        if g.hand.motion == "spatial" and np.any(self.wrench):
+            hp = state.point_hessian(g.hand.object_frame, np.zeros(3))
+            hess -= np.einsum("k,...kab->...ab", self.wrench[:3], hp)
+        return hess
+
+    def constraints(
+        self, state: KinematicState, alpha: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]`` (``alpha``: other inputs than
+        the problem's, e.g. one row per configuration of a batch)."""
+        g = self.grasp
+        if self.use_contacts:
+            return self.constraint_residual(state, alpha), g.constraint_jacobian(state)
+        return self.constraint_residual(state, alpha), g.actuation_jacobian(state)
+
+    def constraint_residual(
+        self, state: KinematicState, alpha: FloatArray | None = None
+    ) -> FloatArray:
+        """Residual ``[ω; a − α]`` alone (no Jacobian: for the line search)."""
+        g = self.grasp
+        lengths = g.tendon_lengths(state) - (self.alpha if alpha is None else alpha)
+        if self.use_contacts:
+            return np.concatenate([g.contact_residual(state), lengths], axis=-1)
+        return lengths
+
+    def lagrangian_hessian(
+        self, state: KinematicState, lam: FloatArray, mu: FloatArray
+    ) -> FloatArray:
+        """``S = ∇²V + Σ λ_i ∇²ω_i + Σ μ_j ∇²a_j`` (eq. 7)."""
+        hess = self.energy_hessian(state) + self.grasp.tendon_curvature(state, mu)
+        if self.use_contacts and lam.size:
+            hess += self.grasp.contact_curvature(state, lam)
+        return hess
+
+    @property
+    def n_contact_rows(self) -> int:
+        """Contact rows imposed."""
+        return self.grasp.n_contact_rows if self.use_contacts else 0
+
+
+def build_equilibrium(
+    grasp: Grasp,
+    alpha: Sequence[float] | FloatArray,
+    *,
+    guess: FloatArray,
+    wrench: Sequence[float] | FloatArray | None = None,
+    fixed: Sequence[int] = (),
+    use_contacts: bool = True,
+    settings: SolverSettings | None = None,
+) -> EquilibriumProblem:
+    """Build problem (20) for actuator inputs ``alpha``, starting from ``guess``.
+
+    Raises:
+        InvalidArgumentError: wrong number of inputs or wrench components.
+    """
+    alpha = np.asarray(alpha, dtype=float).reshape(-1)
+    if alpha.size != len(grasp.tendons):
+        raise InvalidArgumentError(
+            f"alpha: {alpha.size} values for {len(grasp.tendons)} tendons "
+            f"({', '.join(t.label for t in grasp.tendons)})"
+        )
+    n_w = 3 if grasp.hand.motion == "planar" else 6
+    w = np.zeros(n_w) if wrench is None else np.asarray(wrench, dtype=float)
+    if w.ndim != 1:
+        w = w.reshape(-1)
+    if w.size != n_w:
+        what = (
+            "(f_x, f_y, τ_ψ)" if grasp.hand.motion == "planar" else "(f_x, f_y, f_z, τ_x, τ_y, τ_z)"
+        )
+        raise InvalidArgumentError(
+            f"wrench: {w.size} values; a {grasp.hand.motion} object takes {what}"
+        )
+    if n_w == 6 and np.any(w[3:] != 0.0):
+        raise InvalidArgumentError(
+            "wrench: a constant torque on a spatial object has no potential on SO(3) and is "
+            "not supported in equilibria yet; give τ = 0 (the compliance still reports the "
+            "response to torques)"
+        )
+    guess = np.asarray(guess, dtype=float)
+    if guess.size != grasp.nq:
+        raise InvalidArgumentError(f"guess: {guess.size} values for {grasp.nq} coordinates")
+    return EquilibriumProblem(
+        grasp,
+        alpha,
+        w,
+        guess.copy(),
+        tuple(int(i) for i in fixed),
+        use_contacts,
+        settings or SolverSettings(),
+    )
+
+
+__all__ = ["EquilibriumProblem", "SolverSettings", "build_equilibrium"]

@@ -1,0 +1,358 @@
+r"""The one SQP loop, over a leading batch axis (docs/derivations.md, "The equilibrium solver").
+
+Each iteration, for every row ``b`` still going: the convergence test on the KKT residuals;
+``W = S`` (eq. 7) on the free coordinates, shifted where its reduced Hessian is not positive
+definite (:func:`~underact.equilibrium.kkt.convexify`); the QP step
+(:func:`~underact.equilibrium.qp.sqp_steps`); a backtracking line search on the ℓ1 merit
+``φ = V − wᵀu + ρ |[ω; a − α]|₁`` with ``ρ ≥ 2 |y|∞``. :func:`solve_equilibrium` is this loop on
+a batch of one; :func:`solve_equilibria` on many problems of one grasp at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from underact.equilibrium.kkt import convexify
+from underact.equilibrium.problem import EquilibriumProblem
+from underact.equilibrium.qp import sqp_steps
+from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
+from underact.kinematics import KinematicState
+
+FloatArray = NDArray[np.float64]
+
+_BIG = 1e3  # bound standing in for "no limit" in the QP box
+_CONVERGED = "stationarity and constraints within tolerance"
+
+
+class _Rows:
+    """The functions of the problem for a batch of rows ``(B, …)``.
+
+    Three ways to evaluate, the same numbers: ``single`` (a batch of one: the single-state
+    evaluation with a leading axis added), one batch state when the grasp broadcasts
+    (:attr:`Grasp.batched`), else one state per row, stacked.
+    """
+
+    def __init__(self, problem: EquilibriumProblem, alpha: FloatArray, single: bool) -> None:
+        self.problem = problem
+        self.grasp = problem.grasp
+        self.alpha = alpha
+        self.single = single
+        self.looped = not single and not problem.grasp.batched
+
+    def state(self, q: FloatArray) -> Any:
+        if self.single:
+            return self.grasp.state(q[0])
+        if self.looped:  # each state evaluated (materialised) before the next is built
+            frames = self.grasp.frames
+            return [self.grasp.state(row).materialise(frames) for row in q]
+        return self.grasp.state(q)
+
+    def _map(self, fn: Any, state: Any, *args: Any) -> FloatArray:
+        """``fn(state, *args)`` per row, stacked (``args`` sliced by row)."""
+        if self.single:
+            return np.asarray(fn(state, *(a[0] for a in args)), dtype=np.float64)[None]
+        if self.looped:
+            return np.array(
+                [fn(st, *(a[k] for a in args)) for k, st in enumerate(state)], dtype=np.float64
+            )
+        return np.asarray(fn(state, *args), dtype=np.float64)
+
+    def energy(self, q: FloatArray, state: Any) -> FloatArray:
+        return self._map(lambda st, qq: self.problem.energy(qq, st), state, q)
+
+    def gradient(self, state: Any) -> FloatArray:
+        return self._map(self.problem.energy_gradient, state)
+
+    def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
+        return self._map(self.problem.constraint_residual, state, self.alpha[rows])
+
+    def constraints(self, state: Any, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        c = self._map(self.problem.constraint_residual, state, self.alpha[rows])
+        jac = self._map(lambda st: self.problem.constraints(st)[1], state)
+        return c, jac
+
+    def hessian(self, state: Any, y: FloatArray) -> FloatArray:
+        m_c = self.problem.n_contact_rows
+        S = self._map(
+            lambda st, yy: self.problem.lagrangian_hessian(st, yy[..., :m_c], yy[..., m_c:]),
+            state,
+            y,
+        )
+        return 0.5 * (S + np.swapaxes(S, -1, -2))
+
+    def forces(self, state: Any, y: FloatArray) -> list[FloatArray]:
+        problem = self.problem
+        contacts = self.grasp.contacts if problem.use_contacts else []
+        return [
+            self._map(lambda st, yy, c=c, sl=sl: c.force_components(st, yy[..., sl]), state, y)
+            for c, sl in zip(contacts, self.grasp.contact_rows, strict=False)
+        ]
+
+
+def solve_equilibrium(problem: EquilibriumProblem) -> Equilibrium:
+    """Solve problem (20) by SQP; a non-converged result says why (never raises for that)."""
+    return _solve([problem], single=True)[0]
+
+
+def solve_equilibria(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
+    """Solve many problems, those of one grasp (with the same held coordinates, wrench and
+    settings) together as one batch of the SQP loop; each result is what
+    :func:`solve_equilibrium` gives for that problem (to rounding: the batch's numbers are
+    summed in another order).
+
+    A grasp whose contact, tendon and joint models do not all broadcast over a batch
+    (:attr:`Grasp.batched`) is evaluated row by row inside the same loop.
+    """
+    out: list[Equilibrium | None] = [None] * len(problems)
+    groups: dict[Any, list[int]] = {}
+    for i, p in enumerate(problems):
+        key = (id(p.grasp), p.fixed, p.use_contacts, p.settings, p.wrench.tobytes())
+        groups.setdefault(key, []).append(i)
+    for members in groups.values():
+        results = _solve([problems[i] for i in members], single=False)
+        for i, r in zip(members, results, strict=True):
+            out[i] = r
+    return [r for r in out if r is not None]
+
+
+def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equilibrium]:
+    """The SQP loop for problems sharing a grasp, held coordinates, wrench and settings."""
+    first = problems[0]
+    g, s = first.grasp, first.settings
+    n_batch, nv = len(problems), g.nv
+    free = first.free
+    fixed = list(first.fixed)
+    lo_all, hi_all = g.limits()
+    lo_free, hi_free = lo_all[free], hi_all[free]
+    finite_lo, finite_hi = np.isfinite(lo_free), np.isfinite(hi_free)
+    zero = g.initial_guess_zero()
+    alpha_all = np.array([p.alpha for p in problems])
+    ev = _Rows(first, alpha_all, single)
+
+    # per-row outcome, filled as rows finish
+    q_out = np.array([p.guess for p in problems], dtype=np.float64)
+    status = [Status.MAX_ITERATIONS] * n_batch
+    reason = [f"no convergence in {s.max_iterations} iterations"] * n_batch
+    infeasible = np.zeros(n_batch, dtype=bool)
+    iterations = np.zeros(n_batch, dtype=np.int64)
+    finals: list[dict[str, Any]] = []  # the evaluations at each row's last iterate
+
+    rows = np.arange(n_batch)  # rows still going
+    q = q_out.copy()
+    state = ev.state(q)
+    c, jac = ev.constraints(state, rows)
+    grad = ev.gradient(state)
+    jf = jac[:, :, free]
+    n_rows = jac.shape[1]
+    y = np.zeros((n_batch, n_rows))
+    if n_rows:  # least-squares multipliers to start
+        cut = np.finfo(float).eps * max(jf.shape[1:])
+        y = -(np.linalg.pinv(np.swapaxes(jf, -1, -2), rcond=cut) @ grad[:, free, None])[..., 0]
+    z = np.zeros((n_batch, nv))
+    rho = np.ones(n_batch)
+
+    def finish(
+        done: NDArray[np.bool_], lag: FloatArray, energy: FloatArray, forces: list[FloatArray]
+    ) -> None:
+        """Record the rows ``done`` (positions among the rows going) at their iterate."""
+        if not done.any():
+            return
+        finals.append(
+            {
+                "rows": rows[done],
+                "q": q[done],
+                "y": y[done],
+                "z": z[done],
+                "c": c[done],
+                "jac": jac[done],
+                "grad": grad[done],
+                "lag": lag[done],
+                "energy": energy[done],
+                "forces": [f[done] for f in forces],
+                "states": [state]
+                if single
+                else [st for st, d in zip(state, done, strict=True) if d]
+                if ev.looped
+                else None,
+            }
+        )
+
+    for iteration in range(s.max_iterations + 1):
+        iterations[rows] = iteration
+        stat = grad + (np.swapaxes(jac, -1, -2) @ y[..., None])[..., 0] + z
+        stat[:, fixed] = 0.0
+        converged = (np.max(np.abs(stat), axis=-1, initial=0.0) <= s.stationarity_tol) & (
+            np.max(np.abs(c), axis=-1, initial=0.0) <= s.constraint_tol
+        )
+        lag = ev.hessian(state, y)
+        energy = ev.energy(q, state)
+        # at this iterate, before the line search evaluates other configurations
+        forces = ev.forces(state, y)
+        for i in rows[converged].tolist():
+            status[i], reason[i] = Status.CONVERGED, _CONVERGED
+        going = ~converged if iteration < s.max_iterations else np.zeros(len(rows), dtype=bool)
+        if not going.any():
+            finish(~going, lag, energy, forces)
+            break
+        # the QP step of every row going
+        idx = np.flatnonzero(going)
+        W = convexify(lag[idx][:, free][:, :, free], jac[idx][:, :, free], s.curvature_floor)
+        x = g.difference(zero, q[idx])[:, free]
+        lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
+        hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
+        steps = sqp_steps(W, grad[idx][:, free], jac[idx][:, :, free], c[idx], lo, hi, s)
+        for k, text in steps.failure.items():
+            i = int(rows[idx[k]])
+            status[i], reason[i], infeasible[i] = Status.QP_FAILED, text, steps.infeasible[k]
+        ok = steps.solved
+        moving = idx[ok]
+        d = np.zeros((moving.size, nv))
+        d[:, free] = steps.d[ok]
+        z_new = np.zeros_like(d)
+        z_new[:, free] = steps.z[ok]
+        y_new, tau = steps.y[ok], steps.tau[ok]
+        # the ℓ1 merit and its slope along the step
+        r = np.maximum(rho[moving], 2.0 * np.max(np.abs(y_new), axis=-1, initial=0.0))
+        sum_c = np.sum(np.abs(c[moving]), axis=-1)
+        phi0 = energy[moving] + r * sum_c
+        slope = np.sum(grad[moving] * d, axis=-1) - tau * r * sum_c
+        accepted = np.zeros(moving.size, dtype=bool)
+        if moving.size:
+            accepted, q_new, t, trial = _line_search(ev, q[moving], rows[moving], d, r, phi0, slope)
+        for j in np.flatnonzero(~accepted).tolist():
+            i = int(rows[moving[j]])
+            status[i] = Status.LINE_SEARCH_FAILED
+            reason[i] = (
+                "no decrease of the merit function along the QP step "
+                f"(|d|∞ {np.max(np.abs(d[j])):.3g})"
+            )
+        keep = moving[accepted]
+        stop = np.ones(len(rows), dtype=bool)
+        stop[keep] = False
+        finish(stop, lag, energy, forces)
+        if keep.size == 0:
+            break
+        tk = t[accepted, None]
+        y_kept = y[keep]
+        y = np.where(tk < 1.0, y_kept + tk * (y_new[accepted] - y_kept), y_new[accepted])
+        z = z_new[accepted]
+        q = q_new[accepted]
+        rho = r[accepted]
+        rows = rows[keep]
+        state = trial
+        c, jac = ev.constraints(state, rows)
+        grad = ev.gradient(state)
+    return _results(problems, finals, status, reason, infeasible, iterations)
+
+
+def _line_search(
+    ev: _Rows,
+    q: FloatArray,
+    rows: NDArray[np.int64],
+    d: FloatArray,
+    rho: FloatArray,
+    phi0: FloatArray,
+    slope: FloatArray,
+) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, KinematicState]:
+    """Backtracking on the ℓ1 merit for each row: from the longest step allowed
+    (``max_step``), halving until ``φ`` decreases by the Armijo fraction of the slope; a row not
+    accepted by ``min_step_fraction`` fails. Returns which rows were accepted, their new
+    configurations, step fractions and the kinematics at the accepted configurations (the
+    next iterate's state)."""
+    g, s = ev.grasp, ev.problem.settings
+    n = len(q)
+    longest = np.max(np.abs(d), axis=-1, initial=0.0)
+    t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
+    done = np.zeros(n, dtype=bool)
+    q_new = q.copy()
+    trial: KinematicState | None = None
+    first_round = True
+    pending = np.arange(n)
+    while pending.size:
+        q_try = g.integrate(q[pending], t[pending, None] * d[pending])
+        trial = ev.state(q_try)
+        c_try = ev.residual(trial, rows[pending])
+        phi = ev.energy(q_try, trial) + rho[pending] * np.sum(np.abs(c_try), axis=-1)
+        # near the solution the merit changes by less than its rounding error: allow it
+        noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
+        accepted = (
+            phi <= phi0[pending] + s.armijo * t[pending] * np.minimum(slope[pending], 0.0) + noise
+        ) | (longest[pending] * t[pending] < 1e-14)
+        q_new[pending[accepted]] = q_try[accepted]
+        done[pending[accepted]] = True
+        first_round = first_round and bool(accepted.all())
+        pending = pending[~accepted]
+        t[pending] *= 0.5
+        pending = pending[t[pending] >= s.min_step_fraction]
+    if done.any() and not (first_round and done.all()):  # accepted in different rounds
+        trial = ev.state(q_new[done])
+    assert trial is not None  # (n > 0: the loop ran)
+    return done, q_new, t, trial
+
+
+def _results(
+    problems: Sequence[EquilibriumProblem],
+    finals: list[dict[str, Any]],
+    status: list[Status],
+    reason: list[str],
+    infeasible: NDArray[np.bool_],
+    iterations: NDArray[np.int64],
+) -> list[Equilibrium]:
+    first = problems[0]
+    g = first.grasp
+    m_c = first.n_contact_rows
+    held = set(first.fixed)
+    lo, hi = g.limits()
+    for i in held:
+        lo[i], hi[i] = -np.inf, np.inf
+    labels = tuple(g.labels)
+    zero = g.initial_guess_zero()
+    out: list[Equilibrium | None] = [None] * len(problems)
+    for f in finals:
+        q, y = f["q"], f["y"]
+        stat = f["grad"] + (np.swapaxes(f["jac"], -1, -2) @ y[..., None])[..., 0] + f["z"]
+        stat[:, list(held)] = 0.0
+        x = g.difference(zero, q)
+        at_lo = np.isfinite(lo) & (x <= lo + 1e-9)
+        at_hi = np.isfinite(hi) & (x >= hi - 1e-9) & ~at_lo
+        for k, i in enumerate(f["rows"].tolist()):
+            lam, mu = y[k, :m_c].copy(), y[k, m_c:].copy()
+            q_k = q[k].copy()
+            st = f["states"][k] if f["states"] is not None else None
+            if st is not None:
+                st = st.materialise(g.frames)
+            out[i] = Equilibrium(
+                q=q_k,
+                lam=lam,
+                mu=mu,
+                limit_forces=f["z"][k].copy(),
+                active_limits=ActiveLimits.from_masks(at_lo[k], at_hi[k], labels),
+                converged=status[i] is Status.CONVERGED,
+                status=status[i],
+                reason=reason[i],
+                iterations=int(iterations[i]),
+                stationarity=float(np.max(np.abs(stat[k]), initial=0.0)),
+                constraint_violation=float(np.max(np.abs(f["c"][k]), initial=0.0)),
+                energy=float(f["energy"][k]),
+                problem=problems[i],
+                infeasible=bool(infeasible[i]),
+                kkt=KKTData(
+                    f["lag"][k],
+                    f["jac"][k],
+                    tuple(np.asarray(a[k]) for a in f["forces"]),
+                    q_k,
+                    lam,
+                    mu,
+                ),
+                state=st,
+            )
+    assert all(r is not None for r in out)
+    return [r for r in out if r is not None]
+
+
+__all__ = ["replace", "solve_equilibria", "solve_equilibrium"]
