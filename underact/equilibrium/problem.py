@@ -133,10 +133,12 @@ class EquilibriumProblem:
     ) -> tuple[FloatArray, FloatArray]:
         """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]`` (``alpha``: other inputs than
         the problem's, e.g. one row per configuration of a batch)."""
+        return self.constraint_residual(state, alpha), self.constraint_jacobian(state)
+
+    def constraint_jacobian(self, state: KinematicState) -> FloatArray:
+        """``[Ω; A]`` alone (``A`` without contacts)."""
         g = self.grasp
-        if self.use_contacts:
-            return self.constraint_residual(state, alpha), g.constraint_jacobian(state)
-        return self.constraint_residual(state, alpha), g.actuation_jacobian(state)
+        return g.constraint_jacobian(state) if self.use_contacts else g.actuation_jacobian(state)
 
     def constraint_residual(
         self, state: KinematicState, alpha: FloatArray | None = None

@@ -72,9 +72,17 @@ class _Rows:
         return self._map(self.problem.constraint_residual, state, self.alpha[rows])
 
     def constraints(self, state: Any, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        c = self._map(self.problem.constraint_residual, state, self.alpha[rows])
-        jac = self._map(lambda st: self.problem.constraints(st)[1], state)
-        return c, jac
+        alpha = self.alpha[rows]
+        if self.looped:
+            pairs = [self.problem.constraints(st, a) for st, a in zip(state, alpha, strict=True)]
+            return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha)
+        if self.single:
+            return np.asarray(c, dtype=np.float64)[None], np.asarray(jac, dtype=np.float64)[None]
+        return np.asarray(c, dtype=np.float64), np.asarray(jac, dtype=np.float64)
+
+    def jacobian(self, state: Any) -> FloatArray:
+        return self._map(self.problem.constraint_jacobian, state)
 
     def hessian(self, state: Any, y: FloatArray) -> FloatArray:
         m_c = self.problem.n_contact_rows
@@ -146,6 +154,7 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     q = q_out.copy()
     state = ev.state(q)
     c, jac = ev.constraints(state, rows)
+    energy = ev.energy(q, state)
     grad = ev.gradient(state)
     jf = jac[:, :, free]
     n_rows = jac.shape[1]
@@ -157,11 +166,13 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     rho = np.ones(n_batch)
 
     def finish(
-        done: NDArray[np.bool_], lag: FloatArray, energy: FloatArray, forces: list[FloatArray]
+        done: NDArray[np.bool_], lag: FloatArray, energy: FloatArray, at: KinematicState
     ) -> None:
-        """Record the rows ``done`` (positions among the rows going) at their iterate."""
+        """Record the rows ``done`` (positions among the rows going) at their iterate, ``at``
+        its kinematics."""
         if not done.any():
             return
+        forces = ev.forces(at, y)
         finals.append(
             {
                 "rows": rows[done],
@@ -174,9 +185,9 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
                 "lag": lag[done],
                 "energy": energy[done],
                 "forces": [f[done] for f in forces],
-                "states": [state]
+                "states": [at]
                 if single
-                else [st for st, d in zip(state, done, strict=True) if d]
+                else [st for st, d in zip(at, done, strict=True) if d]
                 if ev.looped
                 else None,
             }
@@ -190,22 +201,27 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             np.max(np.abs(c), axis=-1, initial=0.0) <= s.constraint_tol
         )
         lag = ev.hessian(state, y)
-        energy = ev.energy(q, state)
-        # at this iterate, before the line search evaluates other configurations
-        forces = ev.forces(state, y)
         for i in rows[converged].tolist():
             status[i], reason[i] = Status.CONVERGED, _CONVERGED
         going = ~converged if iteration < s.max_iterations else np.zeros(len(rows), dtype=bool)
         if not going.any():
-            finish(~going, lag, energy, forces)
+            finish(~going, lag, energy, state)
             break
         # the QP step of every row going
         idx = np.flatnonzero(going)
-        W = convexify(lag[idx][:, free][:, :, free], jac[idx][:, :, free], s.curvature_floor)
+        if fixed:
+            lag_f, jac_f, grad_f = (
+                lag[idx][:, free][:, :, free],
+                jac[idx][:, :, free],
+                grad[idx][:, free],
+            )
+        else:
+            lag_f, jac_f, grad_f = lag[idx], jac[idx], grad[idx]
+        W = convexify(lag_f, jac_f, s.curvature_floor)
         x = g.difference(zero, q[idx])[:, free]
         lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
         hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
-        steps = sqp_steps(W, grad[idx][:, free], jac[idx][:, :, free], c[idx], lo, hi, s)
+        steps = sqp_steps(W, grad_f, jac_f, c[idx], lo, hi, s)
         for k, text in steps.failure.items():
             i = int(rows[idx[k]])
             status[i], reason[i], infeasible[i] = Status.QP_FAILED, text, steps.infeasible[k]
@@ -223,7 +239,9 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         slope = np.sum(grad[moving] * d, axis=-1) - tau * r * sum_c
         accepted = np.zeros(moving.size, dtype=bool)
         if moving.size:
-            accepted, q_new, t, trial = _line_search(ev, q[moving], rows[moving], d, r, phi0, slope)
+            accepted, q_new, t, trial, c_new, energy_new = _line_search(
+                ev, q[moving], rows[moving], d, r, phi0, slope
+            )
         for j in np.flatnonzero(~accepted).tolist():
             i = int(rows[moving[j]])
             status[i] = Status.LINE_SEARCH_FAILED
@@ -234,7 +252,9 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         keep = moving[accepted]
         stop = np.ones(len(rows), dtype=bool)
         stop[keep] = False
-        finish(stop, lag, energy, forces)
+        if single and stop[0] and moving.size:
+            state = ev.state(q)  # the line search evaluated other configurations since
+        finish(stop, lag, energy, state)
         if keep.size == 0:
             break
         tk = t[accepted, None]
@@ -245,7 +265,9 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         rho = r[accepted]
         rows = rows[keep]
         state = trial
-        c, jac = ev.constraints(state, rows)
+        # the residual and energy at the accepted configurations come from the line search
+        c, energy = c_new[accepted], energy_new[accepted]
+        jac = ev.jacobian(state)
         grad = ev.gradient(state)
     return _results(problems, finals, status, reason, infeasible, iterations)
 
@@ -258,18 +280,20 @@ def _line_search(
     rho: FloatArray,
     phi0: FloatArray,
     slope: FloatArray,
-) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, KinematicState]:
+) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, Any, FloatArray, FloatArray]:
     """Backtracking on the ℓ1 merit for each row: from the longest step allowed
     (``max_step``), halving until ``φ`` decreases by the Armijo fraction of the slope; a row not
     accepted by ``min_step_fraction`` fails. Returns which rows were accepted, their new
-    configurations, step fractions and the kinematics at the accepted configurations (the
-    next iterate's state)."""
+    configurations, step fractions, the kinematics at the accepted configurations (the next
+    iterate's state), and the constraint residual and energy there (rows as ``q``)."""
     g, s = ev.grasp, ev.problem.settings
     n = len(q)
     longest = np.max(np.abs(d), axis=-1, initial=0.0)
     t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
     done = np.zeros(n, dtype=bool)
     q_new = q.copy()
+    c_new = np.zeros((n, len(ev.alpha[0]) + ev.problem.n_contact_rows))
+    energy_new = np.zeros(n)
     trial: KinematicState | None = None
     first_round = True
     pending = np.arange(n)
@@ -277,13 +301,16 @@ def _line_search(
         q_try = g.integrate(q[pending], t[pending, None] * d[pending])
         trial = ev.state(q_try)
         c_try = ev.residual(trial, rows[pending])
-        phi = ev.energy(q_try, trial) + rho[pending] * np.sum(np.abs(c_try), axis=-1)
+        energy = ev.energy(q_try, trial)
+        phi = energy + rho[pending] * np.sum(np.abs(c_try), axis=-1)
         # near the solution the merit changes by less than its rounding error: allow it
         noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
         accepted = (
             phi <= phi0[pending] + s.armijo * t[pending] * np.minimum(slope[pending], 0.0) + noise
         ) | (longest[pending] * t[pending] < 1e-14)
         q_new[pending[accepted]] = q_try[accepted]
+        c_new[pending[accepted]] = c_try[accepted]
+        energy_new[pending[accepted]] = energy[accepted]
         done[pending[accepted]] = True
         first_round = first_round and bool(accepted.all())
         pending = pending[~accepted]
@@ -292,7 +319,7 @@ def _line_search(
     if done.any() and not (first_round and done.all()):  # accepted in different rounds
         trial = ev.state(q_new[done])
     assert trial is not None  # (n > 0: the loop ran)
-    return done, q_new, t, trial
+    return done, q_new, t, trial, c_new, energy_new
 
 
 def _results(
