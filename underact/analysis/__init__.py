@@ -1,1 +1,2 @@
-"""Analysis of a solved equilibrium: stability (METHOD §5), sensitivity (§6), design rules (§8)."""
+"""Analysis of a solved equilibrium: stability and the map's node judge, sensitivity, design rules
+(docs/derivations.md)."""

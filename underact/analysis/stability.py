@@ -136,25 +136,39 @@ class StabilityCore(NamedTuple):
     singular_values: list[FloatArray]
 
 
-def active_rows(eq: Equilibrium, jacobian: FloatArray) -> tuple[FloatArray, tuple[str, ...]]:
-    """``J = [Ω; A; E]`` from the imposed rows ``[Ω; A]``, with the labels of its rows: ``E``
-    the unit rows of the held coordinates, then of the active limits (not held)."""
+def active_rows(eq: Equilibrium, jacobian: FloatArray) -> FloatArray:
+    """``J = [Ω; A; E]`` from the imposed rows ``[Ω; A]``: ``E`` the unit rows of the held
+    coordinates, then of the active limits not held (labels: :func:`active_labels`)."""
+    index = _held_and_limited(eq)
+    if not index:
+        return jacobian
+    E = np.zeros((len(index), jacobian.shape[-1]))
+    E[np.arange(len(index)), index] = 1.0
+    return np.vstack([jacobian, E])
+
+
+def _held_and_limited(eq: Equilibrium) -> list[int]:
+    fixed = sorted(set(eq.problem.fixed))
+    if not eq.active_limits:
+        return fixed
+    return fixed + [i for i in eq.active_limits.index.tolist() if i not in fixed]
+
+
+def active_labels(eq: Equilibrium) -> tuple[str, ...]:
+    """Labels of the rows of :func:`active_rows`."""
     g = eq.problem.grasp
     labels = list(g.constraint_labels)
     if not eq.problem.use_contacts:
         labels = labels[g.n_contact_rows :]
     fixed = sorted(set(eq.problem.fixed))
-    limits = eq.active_limits
-    keep = [k for k, i in enumerate(limits.index.tolist()) if i not in fixed]
-    index = fixed + [int(limits.index[k]) for k in keep]
-    E = np.zeros((len(index), g.nv))
-    E[np.arange(len(index)), index] = 1.0
     labels += [f"{g.labels[i]} held" for i in fixed]
+    limits = eq.active_limits
     labels += [
-        f"{g.labels[int(limits.index[k])]} at {'upper' if limits.upper[k] else 'lower'} limit"
-        for k in keep
+        f"{g.labels[i]} at {'upper' if u else 'lower'} limit"
+        for i, u in zip(limits.index.tolist(), limits.upper.tolist(), strict=True)
+        if i not in fixed
     ]
-    return np.vstack([jacobian, E]), tuple(labels)
+    return tuple(labels)
 
 
 def stability_core(
@@ -166,7 +180,7 @@ def stability_core(
     """
     n = len(equilibria)
     data = [eq.kkt_data() for eq in equilibria]
-    J_all = [active_rows(eq, d.jacobian)[0] for eq, d in zip(equilibria, data, strict=True)]
+    J_all = [active_rows(eq, d.jacobian) for eq, d in zip(equilibria, data, strict=True)]
     independent = np.zeros(n, dtype=bool)
     ratio = np.zeros(n)
     smallest = np.full(n, np.inf)
@@ -188,7 +202,7 @@ def stability_core(
         J = np.array([J_all[i] for i in members])
         S = np.array([data[i].pseudo_stiffness for i in members])
         m, nv = J.shape[1:]
-        _, sv, vh = np.linalg.svd(J, full_matrices=True)
+        sv = np.linalg.svd(J, compute_uv=False)
         if sv.shape[-1] == 0:
             full = np.full(len(members), m <= nv)
             rank = np.zeros(len(members), dtype=np.int64)
@@ -198,8 +212,15 @@ def stability_core(
             rank = np.sum(sv > rank_rtol * sv[:, :1], axis=-1)
             r_ratio = sv[:, -1] / sv[:, 0] if m <= nv else np.zeros(len(members))
         independent[idx], ratio[idx] = full, r_ratio
-        V = np.swapaxes(vh, -1, -2)
-        # null(J): the right singular vectors past the rank (SciPy's null_space rule)
+        # null(J): past the rank, the complete QR of Jᵀ where J has full row rank (the same
+        # space), else the right singular vectors (SciPy's null_space rule, rcond=rank_rtol)
+        if m <= nv and m:
+            V = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0]
+        else:
+            V = np.broadcast_to(np.eye(nv), (len(members), nv, nv)).copy()
+        deficient = rank < min(m, nv)
+        if deficient.any():
+            V[deficient] = np.swapaxes(np.linalg.svd(J[deficient], full_matrices=True)[2], -1, -2)
         for r in np.unique(rank).tolist():
             sub = np.flatnonzero(rank == r)
             Z = V[sub][:, :, r:]
@@ -271,7 +292,7 @@ def active_constraints(
     eq: Equilibrium, state: KinematicState
 ) -> tuple[FloatArray, tuple[str, ...]]:
     """``J = [Ω; A; E]`` at ``eq`` with the labels of its rows (see :func:`active_rows`)."""
-    return active_rows(eq, eq.problem.constraints(state)[1])
+    return active_rows(eq, eq.problem.constraint_jacobian(state)), active_labels(eq)
 
 
 def analyse_stability(
@@ -297,7 +318,7 @@ def analyse_stability(
     core = stability_core([eq], rank_rtol=rank_rtol)
     data = eq.kkt_data()
     S = data.pseudo_stiffness
-    J, labels = active_rows(eq, data.jacobian)
+    J, labels = core.active_jacobian[0], active_labels(eq)
     conditions = []
 
     worst = max(eq.stationarity / s.stationarity_tol, eq.constraint_violation / s.constraint_tol)

@@ -7,8 +7,8 @@ Everything here works over a leading batch axis ``(B, …)``; a single problem i
 * :func:`solve_kkt` solves ``K x = r`` by LU and refuses a row whose ``K`` is ill-conditioned:
   the reciprocal 1-norm condition number ``1 / (‖K‖₁ ‖K⁻¹‖₁)`` below machine precision, or a
   residual above ``10⁻⁹ (1 + ‖r‖∞)`` — the one ill-conditioning rule of the solver.
-* :func:`null_space` is the orthonormal basis of ``null(J)`` from the SVD, rank by singular
-  values above ``max(m, n) · ε · σ_max`` (SciPy's ``null_space`` rule), and
+* :func:`null_space` is an orthonormal basis of ``null(J)``, rank by singular values above
+  ``max(m, n) · ε · σ_max`` (SciPy's ``null_space`` rule), and
   :func:`convexify` the one convexity rule: where the reduced Hessian ``Zᵀ W Z`` has an
   eigenvalue below the floor, ``W`` is shifted by ``(floor − λ_min) I``.
 """
@@ -68,24 +68,38 @@ def solve_kkt(K: FloatArray, rhs: FloatArray) -> tuple[FloatArray, BoolArray]:
     return np.where(solved[:, None], sol, 0.0), solved
 
 
-def null_space(J: FloatArray) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
+def matrix_rank(J: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
+    """Rank of each ``J`` ``(B, m, n)``: singular values above ``max(m, n) · ε · σ_max``
+    (SciPy's ``null_space`` rule); returns the ranks and the singular values."""
+    n_batch, m, n = J.shape
+    if m == 0 or n == 0:
+        return np.zeros(n_batch, np.int64), np.zeros((n_batch, 0))
+    sv = np.linalg.svd(J, compute_uv=False)
+    tol = max(m, n) * _EPS * sv[:, :1]
+    return np.sum(sv > tol, axis=-1).astype(np.int64), sv
+
+
+def null_space(J: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
     """Orthonormal bases of ``null(J)`` for a batch ``J`` ``(B, m, n)``.
 
-    Returns the right singular vectors ``V`` ``(B, n, n)`` (columns), each row's rank (singular
-    values above ``max(m, n) · ε · σ_max``) and the singular values ``(B, min(m, n))``; the
-    basis of row ``b`` is ``V[b, :, rank[b]:]``.
+    Returns ``V`` ``(B, n, n)`` and each row's rank ``r`` (:func:`matrix_rank`): the basis of
+    row ``b`` is ``V[b, :, r_b:]``. Where ``J`` has full row rank, ``V`` is the complete QR
+    of ``Jᵀ`` (its last ``n − m`` columns span ``null(J)``); elsewhere the right singular
+    vectors (those past the rank span it).
     """
     n_batch, m, n = J.shape
     if m == 0:
-        return (
-            np.broadcast_to(np.eye(n), (n_batch, n, n)),
-            np.zeros(n_batch, np.int64),
-            np.zeros((n_batch, 0)),
-        )
-    _, sv, vh = np.linalg.svd(J, full_matrices=True)
-    tol = max(m, n) * _EPS * sv[:, 0]
-    rank = np.sum(sv > tol[:, None], axis=-1).astype(np.int64)
-    return np.swapaxes(vh, -1, -2), rank, sv
+        return np.broadcast_to(np.eye(n), (n_batch, n, n)), np.zeros(n_batch, np.int64)
+    rank, _ = matrix_rank(J)
+    if m <= n:
+        V = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0]
+    else:
+        V = np.zeros((n_batch, n, n))
+    deficient = rank < m
+    if deficient.any():
+        V = np.array(V)
+        V[deficient] = np.swapaxes(np.linalg.svd(J[deficient], full_matrices=True)[2], -1, -2)
+    return V, rank
 
 
 def reduced_hessians(
@@ -109,7 +123,7 @@ def convexify(W: FloatArray, J: FloatArray, floor: float) -> FloatArray:
     ≥ ``floor``: ``W + (floor − λ_min) I`` where ``λ_min < floor``."""
     W = 0.5 * (W + np.swapaxes(W, -1, -2))
     n = W.shape[-1]
-    basis, rank, _ = null_space(J)
+    basis, rank = null_space(J)
     shift = np.zeros(len(W))
     for rows, reduced in reduced_hessians(W, basis, rank):
         k = reduced.shape[-1]
@@ -127,4 +141,11 @@ def convexify(W: FloatArray, J: FloatArray, floor: float) -> FloatArray:
     return W
 
 
-__all__ = ["convexify", "kkt_matrix", "null_space", "reduced_hessians", "solve_kkt"]
+__all__ = [
+    "convexify",
+    "kkt_matrix",
+    "matrix_rank",
+    "null_space",
+    "reduced_hessians",
+    "solve_kkt",
+]

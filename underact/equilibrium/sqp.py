@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.equilibrium.kkt import convexify
+from underact.equilibrium.kkt import convexify, matrix_rank
 from underact.equilibrium.problem import EquilibriumProblem
 from underact.equilibrium.qp import sqp_steps
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
@@ -159,9 +159,8 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     jf = jac[:, :, free]
     n_rows = jac.shape[1]
     y = np.zeros((n_batch, n_rows))
-    if n_rows:  # least-squares multipliers to start
-        cut = np.finfo(float).eps * max(jf.shape[1:])
-        y = -(np.linalg.pinv(np.swapaxes(jf, -1, -2), rcond=cut) @ grad[:, free, None])[..., 0]
+    if n_rows:  # least-squares multipliers to start: y = −(Jᵀ)⁺ g
+        y = _least_squares_multipliers(jf, grad[:, free])
     z = np.zeros((n_batch, nv))
     rho = np.ones(n_batch)
 
@@ -272,6 +271,21 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     return _results(problems, finals, status, reason, infeasible, iterations)
 
 
+def _least_squares_multipliers(J: FloatArray, g: FloatArray) -> FloatArray:
+    """``y = −(Jᵀ)⁺ g`` for each row: by the normal equations where ``J`` has full row rank
+    (:func:`~underact.equilibrium.kkt.matrix_rank`), else by least squares."""
+    rank, _ = matrix_rank(J)
+    full = rank == J.shape[1]
+    y = np.zeros(J.shape[:2])
+    if full.any():
+        Jf = J[full]
+        gram = Jf @ np.swapaxes(Jf, -1, -2)
+        y[full] = -np.linalg.solve(gram, (Jf @ g[full][..., None]))[..., 0]
+    for i in np.flatnonzero(~full).tolist():
+        y[i] = -np.linalg.lstsq(J[i].T, g[i], rcond=None)[0]
+    return y
+
+
 def _line_search(
     ev: _Rows,
     q: FloatArray,
@@ -340,16 +354,22 @@ def _results(
     labels = tuple(g.labels)
     zero = g.initial_guess_zero()
     out: list[Equilibrium | None] = [None] * len(problems)
+    none = ActiveLimits.none(labels)
     for f in finals:
-        q, y = f["q"], f["y"]
-        stat = f["grad"] + (np.swapaxes(f["jac"], -1, -2) @ y[..., None])[..., 0] + f["z"]
+        q, y, z = f["q"], f["y"], f["z"]  # fresh arrays (fancy-indexed): rows are not shared
+        stat = f["grad"] + (np.swapaxes(f["jac"], -1, -2) @ y[..., None])[..., 0] + z
         stat[:, list(held)] = 0.0
+        stationarity = np.max(np.abs(stat), axis=-1, initial=0.0).tolist()
+        violation = np.max(np.abs(f["c"]), axis=-1, initial=0.0).tolist()
+        energy = f["energy"].tolist()
         x = g.difference(zero, q)
         at_lo = np.isfinite(lo) & (x <= lo + 1e-9)
         at_hi = np.isfinite(hi) & (x >= hi - 1e-9) & ~at_lo
+        any_limit = np.any(at_lo | at_hi, axis=-1).tolist()
+        lam_all, mu_all = y[:, :m_c], y[:, m_c:]
+        lag, jac, forces = f["lag"], f["jac"], f["forces"]
         for k, i in enumerate(f["rows"].tolist()):
-            lam, mu = y[k, :m_c].copy(), y[k, m_c:].copy()
-            q_k = q[k].copy()
+            lam, mu, q_k = lam_all[k], mu_all[k], q[k]
             st = f["states"][k] if f["states"] is not None else None
             if st is not None:
                 st = st.materialise(g.frames)
@@ -357,25 +377,20 @@ def _results(
                 q=q_k,
                 lam=lam,
                 mu=mu,
-                limit_forces=f["z"][k].copy(),
-                active_limits=ActiveLimits.from_masks(at_lo[k], at_hi[k], labels),
+                limit_forces=z[k],
+                active_limits=ActiveLimits.from_masks(at_lo[k], at_hi[k], labels)
+                if any_limit[k]
+                else none,
                 converged=status[i] is Status.CONVERGED,
                 status=status[i],
                 reason=reason[i],
                 iterations=int(iterations[i]),
-                stationarity=float(np.max(np.abs(stat[k]), initial=0.0)),
-                constraint_violation=float(np.max(np.abs(f["c"][k]), initial=0.0)),
-                energy=float(f["energy"][k]),
+                stationarity=stationarity[k],
+                constraint_violation=violation[k],
+                energy=energy[k],
                 problem=problems[i],
                 infeasible=bool(infeasible[i]),
-                kkt=KKTData(
-                    f["lag"][k],
-                    f["jac"][k],
-                    tuple(np.asarray(a[k]) for a in f["forces"]),
-                    q_k,
-                    lam,
-                    mu,
-                ),
+                kkt=KKTData(lag[k], jac[k], tuple(a[k] for a in forces), q_k, lam, mu),
                 state=st,
             )
     assert all(r is not None for r in out)
