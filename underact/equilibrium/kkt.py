@@ -74,7 +74,7 @@ def matrix_rank(J: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
     n_batch, m, n = J.shape
     if m == 0 or n == 0:
         return np.zeros(n_batch, np.int64), np.zeros((n_batch, 0))
-    sv = np.linalg.svd(J, compute_uv=False)
+    sv = np.asarray(np.linalg.svd(J, compute_uv=False), dtype=np.float64)
     tol = max(m, n) * _EPS * sv[:, :1]
     return np.sum(sv > tol, axis=-1).astype(np.int64), sv
 

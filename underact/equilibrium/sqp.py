@@ -164,11 +164,9 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     z = np.zeros((n_batch, nv))
     rho = np.ones(n_batch)
 
-    def finish(
-        done: NDArray[np.bool_], lag: FloatArray, energy: FloatArray, at: KinematicState
-    ) -> None:
+    def finish(done: NDArray[np.bool_], lag: FloatArray, energy: FloatArray, at: Any) -> None:
         """Record the rows ``done`` (positions among the rows going) at their iterate, ``at``
-        its kinematics."""
+        its kinematics (one state, a batch state, or a list of states: see ``_Rows``)."""
         if not done.any():
             return
         forces = ev.forces(at, y)
