@@ -79,17 +79,23 @@ def matrix_rank(J: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
     return np.sum(sv > tol, axis=-1).astype(np.int64), sv
 
 
-def null_space(J: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
+def null_space(J: FloatArray, *, full_rank: bool = False) -> tuple[FloatArray, NDArray[np.int64]]:
     """Orthonormal bases of ``null(J)`` for a batch ``J`` ``(B, m, n)``.
 
     Returns ``V`` ``(B, n, n)`` and each row's rank ``r`` (:func:`matrix_rank`): the basis of
     row ``b`` is ``V[b, :, r_b:]``. Where ``J`` has full row rank, ``V`` is the complete QR
     of ``Jᵀ`` (its last ``n − m`` columns span ``null(J)``); elsewhere the right singular
-    vectors (those past the rank span it).
+    vectors (those past the rank span it). ``full_rank``: the caller knows every ``J`` has
+    full row rank (the rank is not computed).
     """
     n_batch, m, n = J.shape
     if m == 0:
         return np.broadcast_to(np.eye(n), (n_batch, n, n)), np.zeros(n_batch, np.int64)
+    if full_rank:
+        if m >= n:
+            return np.broadcast_to(np.eye(n), (n_batch, n, n)), np.full(n_batch, n, np.int64)
+        V = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0]
+        return V, np.full(n_batch, m, np.int64)
     rank, _ = matrix_rank(J)
     if m <= n:
         V = np.linalg.qr(np.swapaxes(J, -1, -2), mode="complete")[0]
@@ -118,12 +124,16 @@ def reduced_hessians(
     return out
 
 
-def convexify(W: FloatArray, J: FloatArray, floor: float) -> FloatArray:
+def convexify(W: FloatArray, J: FloatArray, floor: float, *, full_rank: bool = False) -> FloatArray:
     """Symmetrise each ``W`` and shift it so that ``Zᵀ W Z`` on ``null(J)`` has eigenvalues
-    ≥ ``floor``: ``W + (floor − λ_min) I`` where ``λ_min < floor``."""
+    ≥ ``floor``: ``W + (floor − λ_min) I`` where ``λ_min < floor``.
+
+    ``full_rank``: take every ``J`` as having full row rank (:func:`null_space`); the SQP step
+    does, and convexifies again with the rank where the KKT system is then refused (a ``J``
+    without full rank makes it singular)."""
     W = 0.5 * (W + np.swapaxes(W, -1, -2))
     n = W.shape[-1]
-    basis, rank = null_space(J)
+    basis, rank = null_space(J, full_rank=full_rank)
     shift = np.zeros(len(W))
     for rows, reduced in reduced_hessians(W, basis, rank):
         k = reduced.shape[-1]

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.equilibrium.kkt import kkt_matrix, solve_kkt
+from underact.equilibrium.kkt import convexify, kkt_matrix, solve_kkt
 from underact.equilibrium.problem import SolverSettings
 
 FloatArray = NDArray[np.float64]
@@ -56,7 +56,7 @@ class Steps:
 
 
 def sqp_steps(
-    W: FloatArray,
+    H: FloatArray,
     g: FloatArray,
     J: FloatArray,
     c: FloatArray,
@@ -64,11 +64,17 @@ def sqp_steps(
     hi: FloatArray,
     settings: SolverSettings,
 ) -> Steps:
-    """The step of every row (``W`` positive definite on ``null(J)``: see ``convexify``)."""
+    """The step of every row, ``W`` the Hessian ``H`` made positive definite on ``null(J)``
+    (:func:`~underact.equilibrium.kkt.convexify`)."""
     n_batch, n = g.shape
     m = J.shape[1]
+    # J of full row rank first (the KKT system refuses any other), with the rank where refused
+    W = convexify(H, J, settings.curvature_floor, full_rank=True)
     K = kkt_matrix(W, J)
     sol, solved = solve_kkt(K, np.concatenate([-g, -c], axis=-1))
+    if not solved.all():
+        refused = np.flatnonzero(~solved)
+        W[refused] = convexify(H[refused], J[refused], settings.curvature_floor)
     d, y = sol[:, :n], sol[:, n:]
     z = np.zeros((n_batch, n))
     tau = np.ones(n_batch)

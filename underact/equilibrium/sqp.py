@@ -1,9 +1,9 @@
 r"""The one SQP loop, over a leading batch axis (docs/derivations.md, "The equilibrium solver").
 
 Each iteration, for every row ``b`` still going: the convergence test on the KKT residuals;
-``W = S`` (eq. 7) on the free coordinates, shifted where its reduced Hessian is not positive
-definite (:func:`~underact.equilibrium.kkt.convexify`); the QP step
-(:func:`~underact.equilibrium.qp.sqp_steps`); a backtracking line search on the ℓ1 merit
+the QP step (:func:`~underact.equilibrium.qp.sqp_steps`) with ``W = S`` (eq. 7) on the free
+coordinates, shifted where its reduced Hessian is not positive definite
+(:func:`~underact.equilibrium.kkt.convexify`); a backtracking line search on the ℓ1 merit
 ``φ = V − wᵀu + ρ |[ω; a − α]|₁`` with ``ρ ≥ 2 |y|∞``. :func:`solve_equilibrium` is this loop on
 a batch of one; :func:`solve_equilibria` on many problems of one grasp at once.
 """
@@ -11,13 +11,12 @@ a batch of one; :func:`solve_equilibria` on many problems of one grasp at once.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.equilibrium.kkt import convexify, matrix_rank
+from underact.equilibrium.kkt import matrix_rank
 from underact.equilibrium.problem import EquilibriumProblem
 from underact.equilibrium.qp import sqp_steps
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
@@ -214,11 +213,10 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             )
         else:
             lag_f, jac_f, grad_f = lag[idx], jac[idx], grad[idx]
-        W = convexify(lag_f, jac_f, s.curvature_floor)
         x = g.difference(zero, q[idx])[:, free]
         lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
         hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
-        steps = sqp_steps(W, grad_f, jac_f, c[idx], lo, hi, s)
+        steps = sqp_steps(lag_f, grad_f, jac_f, c[idx], lo, hi, s)
         for k, text in steps.failure.items():
             i = int(rows[idx[k]])
             status[i], reason[i], infeasible[i] = Status.QP_FAILED, text, steps.infeasible[k]
@@ -395,4 +393,4 @@ def _results(
     return [r for r in out if r is not None]
 
 
-__all__ = ["replace", "solve_equilibria", "solve_equilibrium"]
+__all__ = ["solve_equilibria", "solve_equilibrium"]
