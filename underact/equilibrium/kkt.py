@@ -58,13 +58,11 @@ def solve_kkt(K: FloatArray, rhs: FloatArray) -> tuple[FloatArray, BoolArray]:
     """
     inverse = _inverse_rows(K)
     sol = (inverse @ rhs[..., None])[..., 0]
-    norm = np.max(np.sum(np.abs(K), axis=-2), axis=-1)
     with np.errstate(invalid="ignore", over="ignore"):
-        norm_inv = np.max(np.sum(np.abs(inverse), axis=-2), axis=-1)
-        rcond = 1.0 / (norm * norm_inv)
-        residual = np.max(np.abs((K @ sol[..., None])[..., 0] - rhs), axis=-1)
-    solved = np.all(np.isfinite(sol), axis=-1) & (rcond >= _EPS)
-    solved &= residual <= 1e-9 * (1.0 + np.max(np.abs(rhs), axis=-1))
+        norms = np.abs(K).sum(axis=-2).max(axis=-1) * np.abs(inverse).sum(axis=-2).max(axis=-1)
+        residual = np.abs((K @ sol[..., None])[..., 0] - rhs).max(axis=-1)
+    # rcond = 1 / norms ≥ ε; NaN (a singular row) fails every comparison
+    solved = (norms <= 1.0 / _EPS) & (residual <= 1e-9 * (1.0 + np.abs(rhs).max(axis=-1)))
     return np.where(solved[:, None], sol, 0.0), solved
 
 
@@ -135,7 +133,13 @@ def convexify(W: FloatArray, J: FloatArray, floor: float, *, full_rank: bool = F
     n = W.shape[-1]
     basis, rank = null_space(J, full_rank=full_rank)
     shift = np.zeros(len(W))
-    for rows, reduced in reduced_hessians(W, basis, rank):
+    if full_rank:  # one null-space dimension for every row
+        r = int(rank[0]) if len(rank) else n
+        Z = basis[:, :, r:]
+        groups = [(np.arange(len(W)), np.swapaxes(Z, -1, -2) @ W @ Z)] if n > r else []
+    else:
+        groups = reduced_hessians(W, basis, rank)
+    for rows, reduced in groups:
         k = reduced.shape[-1]
         if k == 0:
             continue
@@ -146,7 +150,7 @@ def convexify(W: FloatArray, J: FloatArray, floor: float, *, full_rank: bool = F
             pass
         smallest = np.linalg.eigvalsh(reduced)[:, 0]
         shift[rows] = np.where(smallest < floor, floor - smallest, 0.0)
-    if np.any(shift):
+    if shift.any():
         W = W + shift[:, None, None] * np.eye(n)
     return W
 

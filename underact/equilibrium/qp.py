@@ -78,7 +78,7 @@ def sqp_steps(
     d, y = sol[:, :n], sol[:, n:]
     z = np.zeros((n_batch, n))
     tau = np.ones(n_batch)
-    inside = np.all(d >= lo - _BOX_TOL, axis=-1) & np.all(d <= hi + _BOX_TOL, axis=-1)
+    inside = ((d >= lo - _BOX_TOL) & (d <= hi + _BOX_TOL)).all(axis=-1)
     outside = solved & ~inside
     if outside.any():
         rows = np.flatnonzero(outside)

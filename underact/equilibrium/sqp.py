@@ -193,8 +193,8 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         iterations[rows] = iteration
         stat = grad + (np.swapaxes(jac, -1, -2) @ y[..., None])[..., 0] + z
         stat[:, fixed] = 0.0
-        converged = (np.max(np.abs(stat), axis=-1, initial=0.0) <= s.stationarity_tol) & (
-            np.max(np.abs(c), axis=-1, initial=0.0) <= s.constraint_tol
+        converged = (np.abs(stat).max(axis=-1, initial=0.0) <= s.stationarity_tol) & (
+            np.abs(c).max(axis=-1, initial=0.0) <= s.constraint_tol
         )
         lag = ev.hessian(state, y)
         for i in rows[converged].tolist():
@@ -228,10 +228,10 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         z_new[:, free] = steps.z[ok]
         y_new, tau = steps.y[ok], steps.tau[ok]
         # the ℓ1 merit and its slope along the step
-        r = np.maximum(rho[moving], 2.0 * np.max(np.abs(y_new), axis=-1, initial=0.0))
-        sum_c = np.sum(np.abs(c[moving]), axis=-1)
+        r = np.maximum(rho[moving], 2.0 * np.abs(y_new).max(axis=-1, initial=0.0))
+        sum_c = np.abs(c[moving]).sum(axis=-1)
         phi0 = energy[moving] + r * sum_c
-        slope = np.sum(grad[moving] * d, axis=-1) - tau * r * sum_c
+        slope = (grad[moving] * d).sum(axis=-1) - tau * r * sum_c
         accepted = np.zeros(moving.size, dtype=bool)
         if moving.size:
             accepted, q_new, t, trial, c_new, energy_new = _line_search(
@@ -298,7 +298,7 @@ def _line_search(
     iterate's state), and the constraint residual and energy there (rows as ``q``)."""
     g, s = ev.grasp, ev.problem.settings
     n = len(q)
-    longest = np.max(np.abs(d), axis=-1, initial=0.0)
+    longest = np.abs(d).max(axis=-1, initial=0.0)
     t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
     done = np.zeros(n, dtype=bool)
     q_new = q.copy()
@@ -312,7 +312,7 @@ def _line_search(
         trial = ev.state(q_try)
         c_try = ev.residual(trial, rows[pending])
         energy = ev.energy(q_try, trial)
-        phi = energy + rho[pending] * np.sum(np.abs(c_try), axis=-1)
+        phi = energy + rho[pending] * np.abs(c_try).sum(axis=-1)
         # near the solution the merit changes by less than its rounding error: allow it
         noise = 1e-13 * (1.0 + np.abs(phi0[pending]))
         accepted = (
@@ -355,13 +355,13 @@ def _results(
         q, y, z = f["q"], f["y"], f["z"]  # fresh arrays (fancy-indexed): rows are not shared
         stat = f["grad"] + (np.swapaxes(f["jac"], -1, -2) @ y[..., None])[..., 0] + z
         stat[:, list(held)] = 0.0
-        stationarity = np.max(np.abs(stat), axis=-1, initial=0.0).tolist()
-        violation = np.max(np.abs(f["c"]), axis=-1, initial=0.0).tolist()
+        stationarity = np.abs(stat).max(axis=-1, initial=0.0).tolist()
+        violation = np.abs(f["c"]).max(axis=-1, initial=0.0).tolist()
         energy = f["energy"].tolist()
         x = g.difference(zero, q)
         at_lo = np.isfinite(lo) & (x <= lo + 1e-9)
         at_hi = np.isfinite(hi) & (x >= hi - 1e-9) & ~at_lo
-        any_limit = np.any(at_lo | at_hi, axis=-1).tolist()
+        any_limit = (at_lo | at_hi).any(axis=-1).tolist()
         lam_all, mu_all = y[:, :m_c], y[:, m_c:]
         lag, jac, forces = f["lag"], f["jac"], f["forces"]
         for k, i in enumerate(f["rows"].tolist()):
