@@ -361,7 +361,7 @@ def _results(
         x = g.difference(zero, q)
         at_lo = np.isfinite(lo) & (x <= lo + 1e-9)
         at_hi = np.isfinite(hi) & (x >= hi - 1e-9) & ~at_lo
-        any_limit = (at_lo | at_hi).any(axis=-1).tolist()
+        any_limit: list[bool] = np.any(at_lo | at_hi, axis=-1).tolist()
         lam_all, mu_all = y[:, :m_c], y[:, m_c:]
         lag, jac, forces = f["lag"], f["jac"], f["forces"]
         for k, i in enumerate(f["rows"].tolist()):
