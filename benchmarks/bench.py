@@ -36,7 +36,6 @@ from underact.equilibrium import (
     solve_equilibria,
     solve_equilibrium,
 )
-from underact.equilibrium.kkt import convexify
 from underact.equilibrium.qp import sqp_steps
 from underact.grasping import initial_grasp
 from underact.manifold import judge_batch, map_manifold, package_versions
@@ -347,9 +346,8 @@ def profile(repeat: int) -> dict[str, Any]:
     one, (_, c, jac, grad, W) = parts(eq.q, eq.lam, eq.mu, 1)
     lo, hi = np.full(grasp.nv, -1e3), np.full(grasp.nv, 1e3)
 
-    def step() -> Any:
-        W1 = convexify(W[None], jac[None], p.settings.curvature_floor)
-        return sqp_steps(W1, grad[None], jac[None], c[None], lo[None], hi[None], p.settings)
+    def step() -> Any:  # the convexity shift, the KKT solve and the box test
+        return sqp_steps(W[None], grad[None], jac[None], c[None], lo[None], hi[None], p.settings)
 
     t_step, _ = best_of(step, repeat * 20)
     one["kkt_step_ms"] = t_step * 1e3
