@@ -18,7 +18,7 @@ from underact.report import build_report
 HERE = Path(__file__).resolve().parent
 PAGE = HERE / "reproduction.md"
 
-#: The paper's reference values (METHOD §10): mm, N, rad, mN·m.
+#: The paper's reference values (docs/method.md §10): mm, N, rad, mN·m.
 PAPER_C = np.array([[9.98, 0.00, -0.0918], [0.00, 0.0109, 0.00], [-0.0918, 0.00, 0.00127]])
 PAPER_M = np.array([[4.11, -4.11], [1.85, 1.85], [0.962, -0.963]])
 #: Grid step of the workspace map [m].

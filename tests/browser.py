@@ -1,6 +1,6 @@
 """Headless screenshots of HTML pages with Debian's Chromium (for the meshcat view tests).
 
-Run as the project's PITFALLS notes say: software WebGL (SwiftShader), no network services, a
+Run as a real browser must be run here: software WebGL (SwiftShader), no network services, a
 throw-away profile, and a virtual-time budget so that a heavy scene has rendered before the
 shot. Chromium runs in its own session; the whole process group is killed when the shot is
 taken, times out or fails, so no browser process is left behind.

@@ -110,7 +110,7 @@ def wall_grasp(radius: float) -> Grasp:
 
 
 def test_disc_rolling_up_a_wall_turns_counter_clockwise() -> None:
-    """METHOD §3 by hand: the wall is on the disc's left; rolling up, the disc turns CCW and
+    """docs/method.md §3 by hand: the wall is on the disc's left; rolling up, the disc turns CCW and
     its centre rises by R δψ."""
     R = 0.02
     grasp = wall_grasp(R)

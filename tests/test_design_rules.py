@@ -1,4 +1,4 @@
-"""Design rules (METHOD §8) on the bundled hands: the iHY passes, the equilibrium-point
+"""Design rules (docs/method.md §8) on the bundled hands: the iHY passes, the equilibrium-point
 finger is flagged."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-r"""The initial grasp (METHOD §4, paper §3.3 and §4.4).
+r"""The initial grasp (docs/method.md §4, paper §3.3 and §4.4).
 
 1. With no contacts, pull the tendons until every pad touches the object at its given pose:
    Newton's method on the tendon inputs ``α`` for the pad-to-surface gaps, each gap evaluated at

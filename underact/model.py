@@ -1,6 +1,6 @@
 """HandModel: the Pinocchio model of a hand and its object, and the hand coordinates.
 
-The hand coordinates ``θ`` are those of METHOD §1: one per ordinary joint, ``m`` per SCM
+The hand coordinates ``θ`` are those of docs/method.md §1: one per ordinary joint, ``m`` per SCM
 flexure (its mode amplitudes). Pinocchio sees the flexure as ``N`` revolute sub-joints whose
 angles are ``φ = B θ_flex``; every hand coordinate enters Pinocchio's tangent space through one
 constant matrix ``G_θ`` (``v_pin = G_θ δθ``).

@@ -1,6 +1,6 @@
 """The ``underact report``: mobility, equilibrium, stability, sensitivity and design rules.
 
-:func:`build_report` runs the whole analysis of METHOD §4–§8 on a grasp; :class:`Report`
+:func:`build_report` runs the whole analysis of docs/method.md §4–§8 on a grasp; :class:`Report`
 holds the results and renders them as one JSON-ready dictionary (SI, with a ``units`` map, or
 the paper's units: mm, N, rad, mN·m).
 """
@@ -275,7 +275,7 @@ def build_report(
     rules: bool = True,
     settings: SolverSettings | None = None,
 ) -> Report:
-    """Run the analysis of METHOD §4–§8 on ``grasp``.
+    """Run the analysis of docs/method.md §4–§8 on ``grasp``.
 
     Args:
         grasp: The grasp.

@@ -1,4 +1,4 @@
-r"""The paper's three design rules (§3.1) turned into numbers (METHOD §8).
+r"""The paper's three design rules (§3.1) turned into numbers (docs/method.md §8).
 
 1. **Elastic restoration**: every motion the constraints leave free has an elastic element,
    ``Zᵀ ∇²V Z ≻ 0`` (``Z`` the null space of the active constraints): the smallest eigenvalue.
@@ -57,7 +57,7 @@ class FingerCentre:
 
 @dataclass(frozen=True)
 class DesignRules:
-    """The design-rule checks of METHOD §8.
+    """The design-rule checks of docs/method.md §8.
 
     Attributes:
         elastic_restoration: Smallest eigenvalue of ``Zᵀ ∇²V Z`` [N·m/rad, mixed].

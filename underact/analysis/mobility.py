@@ -1,4 +1,4 @@
-r"""Mobility of a grasp (METHOD §7): the Grübler count and the instantaneous rank count.
+r"""Mobility of a grasp (docs/method.md §7): the Grübler count and the instantaneous rank count.
 
 * **Chebyshev–Grübler–Kutzbach**: nominal DOF of hand and object minus the DOF every contact
   removes (its own coordinates eliminated) minus one per actuator. A flexure counts as one
