@@ -6,7 +6,8 @@ Everything here works over a leading batch axis ``(B, …)``; a single problem i
 * :func:`kkt_matrix` assembles ``K = [[W, Jᵀ], [J, 0]]``.
 * :func:`solve_kkt` solves ``K x = r`` by LU and refuses a row whose ``K`` is ill-conditioned:
   the reciprocal 1-norm condition number ``1 / (‖K‖₁ ‖K⁻¹‖₁)`` below machine precision, or a
-  residual above ``10⁻⁹ (1 + ‖r‖∞)`` — the one ill-conditioning rule of the solver.
+  residual above ``10⁻⁹ (1 + ‖r‖∞)`` — the one ill-conditioning rule of the solver (the
+  inverse is formed only for rows a probed lower bound cannot clear).
 * :func:`null_space` is an orthonormal basis of ``null(J)``, rank by singular values above
   ``max(m, n) · ε · σ_max`` (SciPy's ``null_space`` rule), and
   :func:`convexify` the one convexity rule: where the reduced Hessian ``Zᵀ W Z`` has an
@@ -16,6 +17,7 @@ Everything here works over a leading batch axis ``(B, …)``; a single problem i
 from __future__ import annotations
 
 import contextlib
+import functools
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,20 +51,61 @@ def _inverse_rows(A: FloatArray) -> FloatArray:
         return out
 
 
+#: Rows whose probed condition estimate is above this get the exact condition number (the
+#: estimate is a lower bound; this margin makes a probe that misses the worst direction by
+#: four orders of magnitude still send the row to the exact check).
+_UNSURE_CONDITION = 1e-4 / _EPS
+
+
+@functools.lru_cache(maxsize=16)
+def _probes(n: int) -> FloatArray:
+    """Two fixed ±1 vectors of length ``n`` (a seeded pattern: the same every run)."""
+    signs = np.random.default_rng(n).integers(0, 2, size=(n, 2))
+    probes = np.where(signs == 1, 1.0, -1.0)
+    probes.setflags(write=False)
+    return probes
+
+
+def _solve_rows(K: FloatArray, rhs: FloatArray) -> FloatArray:
+    """``K⁻¹ R`` for a batch ``K`` ``(B, n, n)``, ``R`` ``(B, n, k)`` by LU; rows whose
+    matrix is exactly singular come back NaN instead of failing the batch."""
+    try:
+        return np.asarray(np.linalg.solve(K, rhs), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        out = np.full(rhs.shape, np.nan)
+        for i in range(len(K)):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[i] = np.linalg.solve(K[i], rhs[i])
+        return out
+
+
 def solve_kkt(K: FloatArray, rhs: FloatArray) -> tuple[FloatArray, BoolArray]:
-    """``K⁻¹ r`` for a batch ``K`` ``(B, n, n)``, ``r`` ``(B, n)``, and which rows are solved.
+    """``K⁻¹ r`` for a batch of symmetric ``K`` ``(B, n, n)``, ``r`` ``(B, n)``, and which
+    rows are solved.
 
     A row is refused (``False``; its solution is not to be used) when ``K`` is singular or
-    ill-conditioned: reciprocal 1-norm condition below machine precision, or a residual above
-    ``10⁻⁹ (1 + ‖r‖∞)``.
+    ill-conditioned: reciprocal 1-norm condition ``1 / (‖K‖₁ ‖K⁻¹‖₁)`` below machine
+    precision, or a residual above ``10⁻⁹ (1 + ‖r‖∞)``.
+
+    The LU factorisation that solves for ``r`` also solves for two fixed ±1 probes ``p``:
+    ``‖K‖₁ ‖K⁻¹ p‖∞`` is a lower bound of the condition number (``K`` symmetric:
+    ``‖K⁻¹‖∞ = ‖K⁻¹‖₁``). Only rows whose bound comes within four orders of magnitude of the
+    limit get the exact ``‖K⁻¹‖₁`` from the inverse; the others are well inside it.
     """
-    inverse = _inverse_rows(K)
-    sol = (inverse @ rhs[..., None])[..., 0]
+    n_batch, n = rhs.shape
+    probes = np.broadcast_to(_probes(n), (n_batch, n, 2))
+    solution = _solve_rows(K, np.concatenate([rhs[..., None], probes], axis=-1))
+    sol = solution[..., 0]
     with np.errstate(invalid="ignore", over="ignore"):
-        norms = np.abs(K).sum(axis=-2).max(axis=-1) * np.abs(inverse).sum(axis=-2).max(axis=-1)
+        k_norm = np.abs(K).sum(axis=-2).max(axis=-1)
+        condition = k_norm * np.abs(solution[..., 1:]).max(axis=(-2, -1))
+        unsure = ~(condition <= _UNSURE_CONDITION)  # NaN (a singular row) included
+        if unsure.any():
+            inverse = _inverse_rows(K[unsure])
+            condition[unsure] = k_norm[unsure] * np.abs(inverse).sum(axis=-2).max(axis=-1)
         residual = np.abs((K @ sol[..., None])[..., 0] - rhs).max(axis=-1)
-    # rcond = 1 / norms ≥ ε; NaN (a singular row) fails every comparison
-    solved = (norms <= 1.0 / _EPS) & (residual <= 1e-9 * (1.0 + np.abs(rhs).max(axis=-1)))
+    # rcond = 1 / condition ≥ ε; NaN (a singular row) fails every comparison
+    solved = (condition <= 1.0 / _EPS) & (residual <= 1e-9 * (1.0 + np.abs(rhs).max(axis=-1)))
     return np.where(solved[:, None], sol, 0.0), solved
 
 
