@@ -50,9 +50,25 @@ def console() -> Any:
 
 
 def print_json(obj: object) -> None:
-    """``obj`` as indented JSON on stdout (NaN refused: it is not JSON)."""
-    json.dump(obj, sys.stdout, indent=2, allow_nan=False, default=_json_default)
+    """``obj`` as indented JSON on stdout; a number that is not finite (NaN, ±inf: a quantity
+    that does not exist, such as the forces of an equilibrium not found) is ``null``."""
+    json.dump(_finite(obj), sys.stdout, indent=2, allow_nan=False, default=_json_default)
     sys.stdout.write("\n")
+
+
+def _finite(obj: object) -> object:
+    """``obj`` with every non-finite float (numpy's included) replaced by ``None``."""
+    import numpy as np
+
+    if isinstance(obj, float | np.floating):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    return obj
 
 
 def _json_default(value: object) -> object:

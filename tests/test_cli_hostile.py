@@ -176,3 +176,15 @@ def test_a_failed_equilibrium_is_not_printed_as_a_grasp(
         capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules", "--json"
     )
     assert code == 1 and json.loads(out)["equilibrium"]["converged"] is False
+
+
+def test_json_writes_a_quantity_that_does_not_exist_as_null(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    import numpy as np
+
+    from underact.cli._common import print_json
+
+    print_json({"a": float("nan"), "b": [np.inf, 1.5], "c": np.array([np.nan, 2.0])})
+    out, _ = capfd.readouterr()
+    assert json.loads(out) == {"a": None, "b": [None, 1.5], "c": [None, 2.0]}
