@@ -89,7 +89,9 @@ def _print_failed(out: Any, eq: dict[str, Any]) -> None:
         f"{eq['iterations']} SQP iterations; stationarity {eq['stationarity']:.2g}, constraint "
         f"violation {eq['constraint_violation']:.2g}): {literal(eq['reason'])}"
     )
-    if eq["active_limits"]:
+    for cause in eq["causes"]:
+        out.print(f"  cause: {literal(cause)}")
+    if eq["active_limits"] and not eq["causes"]:
         out.print(
             "  at the last iterate, on their limits: "
             + ", ".join(literal(a) for a in eq["active_limits"])

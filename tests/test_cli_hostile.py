@@ -170,12 +170,15 @@ def test_a_failed_equilibrium_is_not_printed_as_a_grasp(
         capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules"
     )
     assert code == 1, err
-    assert "Equilibrium NOT found" in out and "f1_distal.mode1 upper" in out
+    assert "Equilibrium NOT found" in out
+    assert "cause: joint 'f1_distal.mode1' is on its upper stop 1.2 rad" in out
     assert "Forces" not in out and "Tendon tensions" not in out and "Stability" not in out
     code, out, _ = run(
         capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules", "--json"
     )
-    assert code == 1 and json.loads(out)["equilibrium"]["converged"] is False
+    eq = json.loads(out)["equilibrium"]
+    assert code == 1 and eq["converged"] is False
+    assert any("f2_distal.mode1" in c and "upper stop" in c for c in eq["causes"])
 
 
 def test_json_writes_a_quantity_that_does_not_exist_as_null(

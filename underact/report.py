@@ -63,6 +63,9 @@ class Report:
         sensitivity: ``C, M, L, K``, or ``None`` when refused (``sensitivity_refused`` says why).
         sensitivity_refused: Why the sensitivity is not defined, if it is not.
         rules: The design-rule checks, or ``None`` if not asked for.
+        causes: When the equilibrium was not found, the physical causes at its last iterate
+            (joints on their stops, contacts at the ends of their pads), one line each
+            (:mod:`underact.analysis.diagnosis`); empty otherwise.
     """
 
     grasp: Grasp
@@ -75,6 +78,7 @@ class Report:
     sensitivity: Sensitivity | None
     sensitivity_refused: str | None
     rules: DesignRules | None
+    causes: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ values
     def object_pose(self) -> dict[str, float]:
@@ -138,6 +142,7 @@ class Report:
                 },
                 "coordinates": coords,
                 "active_limits": list(eq.active_limits.labels),
+                "causes": list(self.causes),
                 "energy": eq.energy,
                 "settings": eq.settings.__dict__,
             },
@@ -331,4 +336,14 @@ def build_report(
         sensitivity=sensitivity,
         sensitivity_refused=refused,
         rules=design_rules(eq, touch=touch, grasp=grasp, stability=stability) if rules else None,
+        causes=() if eq.converged else _physical_causes(grasp, eq.q),
     )
+
+
+def _physical_causes(grasp: Grasp, q: FloatArray) -> tuple[str, ...]:
+    """Joints on their stops and contacts at the ends of their pads at ``q``, one line each."""
+    from underact.analysis.diagnosis import contacts_at_pad_ends, joints_at_stops
+
+    stops = [cause.message() for cause in joints_at_stops(grasp, q)]
+    ends = [cause.message() for cause in contacts_at_pad_ends(grasp, q)]
+    return (*stops, *ends)
