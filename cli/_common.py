@@ -153,6 +153,26 @@ def lengths(text: str, flag: str, count: int, *, largest: float) -> list[float]:
     return [length(item, flag, largest=largest, signed=True) for item in items]
 
 
+#: Largest magnitude [m] of a tendon change from the initial grasp (a hand's travel is far less).
+MAX_TRAVEL = 0.5
+
+
+def alpha_range(text: str, flag: str = "--alpha-range") -> tuple[float, float]:
+    """``LO,HI`` [m]: each tendon's change from the initial grasp, ``LO ≤ 0 ≤ HI``, ``LO < HI``,
+    each of magnitude below :data:`MAX_TRAVEL`.
+
+    Raises:
+        InvalidArgumentError: naming the flag, what was wrong and an example.
+    """
+    parts = split(text, flag) or []
+    if len(parts) != 2:
+        raise InvalidArgumentError(f"{flag} {text!r}: give LO,HI (e.g. -20mm,20mm)")
+    lo, hi = (length(v, flag, largest=MAX_TRAVEL, signed=True) for v in parts)
+    if not lo <= 0.0 <= hi or lo == hi:
+        raise InvalidArgumentError(f"{flag} {text!r}: LO ≤ 0 ≤ HI and LO < HI (e.g. -20mm,20mm)")
+    return lo, hi
+
+
 def check_output(path: str | None, flag: str, suffixes: Sequence[str]) -> None:
     """Refuse an output path before any work: wrong suffix, a folder, an unwritable place.
 

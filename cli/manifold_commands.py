@@ -10,13 +10,14 @@ from typing import Any
 import numpy as np
 
 from underact.cli._common import (
+    MAX_TRAVEL,
+    alpha_range,
     check_output,
     console,
     length,
     literal,
     print_json,
     printable,
-    split,
 )
 from underact.cli.commands import grasp_from_args
 from underact.errors import InvalidArgumentError
@@ -24,10 +25,6 @@ from underact.manifold import MAX_FOLLOW_STEPS
 
 #: Figure files the commands write.
 FIGURES = (".png", ".svg")
-
-
-#: Largest magnitude [m] of a tendon change from the initial grasp (a hand's travel is far less).
-MAX_TRAVEL = 0.5
 
 
 def _initial(args: argparse.Namespace) -> tuple[Any, Any]:
@@ -63,16 +60,7 @@ def map(args: argparse.Namespace) -> int:
     """``underact map``."""
     from underact.manifold import map_manifold
 
-    parts = split(args.alpha_range, "--alpha-range") or []
-    if len(parts) != 2:
-        raise InvalidArgumentError(
-            f"--alpha-range {args.alpha_range!r}: give LO,HI (e.g. -20mm,20mm)"
-        )
-    lo, hi = (length(v, "--alpha-range", largest=MAX_TRAVEL, signed=True) for v in parts)
-    if not lo <= 0.0 <= hi or lo == hi:
-        raise InvalidArgumentError(
-            f"--alpha-range {args.alpha_range!r}: LO ≤ 0 ≤ HI and LO < HI (e.g. -20mm,20mm)"
-        )
+    lo, hi = alpha_range(args.alpha_range)
     step = length(args.step, "--step", largest=hi - lo)
     if args.max_nodes < 1:
         raise InvalidArgumentError(f"--max-nodes {args.max_nodes}: must be ≥ 1")

@@ -6,7 +6,15 @@ import argparse
 import sys
 from typing import Any
 
-from underact.cli._common import check_output, console, length, literal, print_json, split
+from underact.cli._common import (
+    alpha_range,
+    check_output,
+    console,
+    length,
+    literal,
+    print_json,
+    split,
+)
 from underact.errors import InvalidArgumentError
 
 #: The flag of each parameter of :func:`underact.sweeping.sweep` and its helpers.
@@ -28,8 +36,6 @@ FLAGS = {
     "alpha_range": "--alpha-range",
 }
 
-#: Largest magnitude [m] of a tendon change from the initial grasp (as for ``underact map``).
-MAX_TRAVEL = 0.5
 
 #: Figure files the command writes.
 FIGURES = (".png", ".svg")
@@ -57,16 +63,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     squeeze = length(args.squeeze, "--squeeze", largest=MAX_SQUEEZE)
     map_step = length(args.map_step, "--map-step", largest=0.01 + 1e-12)
-    parts = split(args.alpha_range, "--alpha-range") or []
-    if len(parts) != 2:
-        raise InvalidArgumentError(
-            f"--alpha-range {args.alpha_range!r}: give LO,HI (e.g. -20mm,20mm)"
-        )
-    lo, hi = (length(v, "--alpha-range", largest=MAX_TRAVEL, signed=True) for v in parts)
-    if not lo <= 0.0 <= hi or lo == hi:
-        raise InvalidArgumentError(
-            f"--alpha-range {args.alpha_range!r}: LO ≤ 0 ≤ HI and LO < HI (e.g. -20mm,20mm)"
-        )
+    lo, hi = alpha_range(args.alpha_range)
     if args.max_nodes < 1:
         raise InvalidArgumentError(f"--max-nodes {args.max_nodes}: must be ≥ 1")
     if args.seed is not None and args.samples is None:
