@@ -148,6 +148,8 @@ def active_rows(eq: Equilibrium, jacobian: FloatArray) -> FloatArray:
 
 
 def _held_and_limited(eq: Equilibrium) -> list[int]:
+    if not eq.problem.fixed and not eq.active_limits:
+        return []
     fixed = sorted(set(eq.problem.fixed))
     if not eq.active_limits:
         return fixed

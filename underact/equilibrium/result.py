@@ -182,9 +182,13 @@ class Equilibrium:
     def kkt_data(self) -> KKTData:
         """:attr:`kkt` when it was evaluated at this ``(q, λ, μ)``, else evaluated anew."""
         data = self.kkt
-        if data is not None and all(
-            a is b or np.array_equal(a, b)
-            for a, b in ((data.q, self.q), (data.lam, self.lam), (data.mu, self.mu))
+        if data is not None and (
+            (data.q is self.q and data.lam is self.lam and data.mu is self.mu)
+            or (
+                np.array_equal(data.q, self.q)
+                and np.array_equal(data.lam, self.lam)
+                and np.array_equal(data.mu, self.mu)
+            )
         ):
             return data
         state = self.kinematics()

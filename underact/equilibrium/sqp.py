@@ -114,6 +114,11 @@ def solve_equilibria(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium
     A grasp whose contact, tendon and joint models do not all broadcast over a batch
     (:attr:`Grasp.batched`) is evaluated row by row inside the same loop.
     """
+    if not problems:
+        return []
+    first = problems[0]
+    if all(_same_batch(p, first) for p in problems):  # the usual case: one map level
+        return _solve(list(problems), single=False)
     out: list[Equilibrium | None] = [None] * len(problems)
     groups: dict[Any, list[int]] = {}
     for i, p in enumerate(problems):
@@ -124,6 +129,18 @@ def solve_equilibria(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium
         for i, r in zip(members, results, strict=True):
             out[i] = r
     return [r for r in out if r is not None]
+
+
+def _same_batch(p: EquilibriumProblem, first: EquilibriumProblem) -> bool:
+    """Whether ``p`` can share ``first``'s batch: the same grasp, held coordinates, contacts,
+    settings and wrench (compared by identity first: a map's level shares them all)."""
+    return (
+        p.grasp is first.grasp
+        and p.fixed == first.fixed
+        and p.use_contacts == first.use_contacts
+        and (p.settings is first.settings or p.settings == first.settings)
+        and (p.wrench is first.wrench or np.array_equal(p.wrench, first.wrench))
+    )
 
 
 def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equilibrium]:
