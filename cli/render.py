@@ -51,7 +51,7 @@ def print_report(d: dict[str, Any]) -> None:
         )
     )
     if not eq["converged"]:
-        _print_failed(out, eq)
+        _print_failed(out, eq, ig, L)
         _print_design_rules(out, d)
         return
     pose = eq["object_pose"]
@@ -83,7 +83,7 @@ def print_report(d: dict[str, Any]) -> None:
     _print_design_rules(out, d)
 
 
-def _print_failed(out: Any, eq: dict[str, Any]) -> None:
+def _print_failed(out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str) -> None:
     out.print(
         f"[bold red]Equilibrium NOT found[/bold red] (status {literal(eq['status'])}, after "
         f"{eq['iterations']} SQP iterations; stationarity {eq['stationarity']:.2g}, constraint "
@@ -95,6 +95,18 @@ def _print_failed(out: Any, eq: dict[str, Any]) -> None:
         out.print(
             "  at the last iterate, on their limits: "
             + ", ".join(literal(a) for a in eq["active_limits"])
+        )
+    reached = ig.get("squeeze_reached")
+    if reached is not None and reached < ig["squeeze"]:
+        out.print(
+            f"  an equilibrium exists up to a squeeze of {fmt(reached, L)} "
+            + (
+                f"(--squeeze {math.floor(reached * 1e5) / 100:g}mm gives a grasp to report)"
+                if reached >= 1e-5
+                else ""
+            )
+            if L == "m"
+            else f"  an equilibrium exists up to a squeeze of {fmt(reached, L)}"
         )
     out.print(
         "  no forces, stability or sensitivities are reported: there is no grasp to report on "

@@ -191,3 +191,21 @@ def test_json_writes_a_quantity_that_does_not_exist_as_null(
     print_json({"a": float("nan"), "b": [np.inf, 1.5], "c": np.array([np.nan, 2.0])})
     out, _ = capfd.readouterr()
     assert json.loads(out) == {"a": None, "b": [None, 1.5], "c": [None, 2.0]}
+
+
+def test_a_squeeze_past_what_the_hand_can_hold_says_how_far_it_got(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    hand = str(Path(__file__).parent / "data" / "first_hand.urdf")
+    shape = ("--object", "cylinder:diameter=20mm")
+    code, out, _ = run(capfd, "report", hand, *shape, "--no-design-rules")
+    assert code == 1
+    match = re.search(r"an equilibrium exists up to a squeeze of [\d.e-]+ m \(--squeeze (\S+)", out)
+    assert match, out
+    assert "cause: joint 'left_proximal' is on its lower stop 0 rad" in out
+    code, out, err = run(capfd, "report", hand, *shape, "--no-design-rules", "--squeeze", match[1])
+    assert code == 0 and "Stability: STABLE" in out, err  # the squeeze it suggests works
+    code, out, err = run(capfd, "map", hand, *shape, "--step", "1mm")
+    line = one_error_line(err)
+    assert code == 2 and "squeeze 2 mm: no equilibrium of the initial grasp there" in line
+    assert "an equilibrium exists up to a squeeze of 0.7" in line and "lower stop" in line

@@ -12,6 +12,7 @@ A symmetric hand gives a symmetric grasp: nothing here prefers one finger.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +48,9 @@ class InitialGrasp:
         touch: The free hand's equilibrium at first contact (no contact rows).
         equilibrium: The squeezed equilibrium with the contacts (check ``converged``).
         touch_q: The first-contact configuration with the contact parameters set.
+        squeeze_reached: The largest squeeze [m] at which the continuation found an
+            equilibrium: ``squeeze`` when the grasp was found, less when it stopped short.
+        reached: The equilibrium at ``squeeze_reached`` (the first-contact one if none).
     """
 
     alpha_touch: FloatArray
@@ -55,6 +59,35 @@ class InitialGrasp:
     touch: Equilibrium
     equilibrium: Equilibrium
     touch_q: FloatArray
+    squeeze_reached: float
+    reached: Equilibrium
+
+
+class SqueezeNotReached(EquilibriumNotFound):
+    """The squeeze continuation stopped short of the squeeze asked for.
+
+    Attributes:
+        result: The failed equilibrium (its last iterate).
+        squeeze: The squeeze asked for [m].
+        squeeze_reached: The largest squeeze [m] at which an equilibrium was found.
+        causes: The physical causes at the failed iterate, one line each.
+    """
+
+    def __init__(
+        self, result: Equilibrium, squeeze: float, squeeze_reached: float, causes: Sequence[str]
+    ) -> None:
+        self.squeeze, self.squeeze_reached, self.causes = squeeze, squeeze_reached, tuple(causes)
+        super().__init__(result)
+        found = (
+            f"an equilibrium exists up to a squeeze of {squeeze_reached * 1e3:.3g} mm"
+            if squeeze_reached > 0.0
+            else "no squeeze past first contact has an equilibrium"
+        )
+        because = "; ".join(self.causes) if self.causes else f"the solver: {result.reason}"
+        self.args = (
+            f"squeeze {squeeze * 1e3:.3g} mm: no equilibrium of the initial grasp there; "
+            f"{found}; at the failure: {because}",
+        )
 
 
 def _hand_only(grasp: Grasp) -> tuple[int, ...]:
@@ -165,7 +198,9 @@ def initial_grasp(
     Raises:
         InvalidArgumentError: a squeeze that is not in ``(0, MAX_SQUEEZE)`` or ``steps < 1``.
         GraspError: the pads cannot reach the object.
-        EquilibriumNotFound: the squeezed equilibrium was not found (carries the result).
+        SqueezeNotReached: the squeezed equilibrium was not found (an
+            :class:`~underact.equilibrium.EquilibriumNotFound` carrying the result, the
+            largest squeeze reached and the physical causes at the failure).
     """
     check_squeeze(squeeze)
     if not (isinstance(steps, int) and steps >= 1):
@@ -179,7 +214,7 @@ def initial_grasp(
         q[c.coords] = c.initial_coordinates(state)
     grasp.set_references(q)
     touch_q = q.copy()
-    result = touch
+    result = reached = touch
     done, step = 0.0, squeeze / steps
     while done < squeeze * (1 - 1e-12):
         step = min(step, squeeze - done)
@@ -187,13 +222,25 @@ def initial_grasp(
         result = solve_equilibrium(problem)
         if result.converged:
             done += step
-            q = result.q
+            q, reached = result.q, result
             step *= 1.5
             continue
         if step > squeeze / (steps * 64):  # adaptive continuation: a smaller step
             step *= 0.25
             continue
         if require:
-            raise EquilibriumNotFound(result)
+            raise SqueezeNotReached(result, squeeze, done, physical_causes(grasp, result.q))
         break
-    return InitialGrasp(alpha_touch, alpha_touch - squeeze, squeeze, touch, result, touch_q)
+    return InitialGrasp(
+        alpha_touch, alpha_touch - squeeze, squeeze, touch, result, touch_q, done, reached
+    )
+
+
+def physical_causes(grasp: Grasp, q: FloatArray) -> tuple[str, ...]:
+    """Joints on their stops and contacts at the ends of their pads at ``q``, one line each
+    (:mod:`underact.analysis.diagnosis`)."""
+    from underact.analysis.diagnosis import contacts_at_pad_ends, joints_at_stops
+
+    stops = [cause.message() for cause in joints_at_stops(grasp, q)]
+    ends = [cause.message() for cause in contacts_at_pad_ends(grasp, q)]
+    return (*stops, *ends)

@@ -31,7 +31,7 @@ from underact.equilibrium import (
 )
 from underact.errors import InvalidArgumentError
 from underact.grasp import Grasp
-from underact.grasping import DEFAULT_SQUEEZE, InitialGrasp, initial_grasp
+from underact.grasping import DEFAULT_SQUEEZE, InitialGrasp, initial_grasp, physical_causes
 
 FloatArray = NDArray[np.float64]
 
@@ -122,6 +122,7 @@ class Report:
             "mobility": self.mobility.to_dict(),
             "initial_grasp": {
                 "squeeze": conv(self.initial.squeeze, "m"),
+                "squeeze_reached": conv(self.initial.squeeze_reached, "m"),
                 "alpha_touch": [conv(a, "m") for a in self.initial.alpha_touch],
                 "alpha": [conv(a, "m") for a in self.initial.alpha],
             },
@@ -336,14 +337,5 @@ def build_report(
         sensitivity=sensitivity,
         sensitivity_refused=refused,
         rules=design_rules(eq, touch=touch, grasp=grasp, stability=stability) if rules else None,
-        causes=() if eq.converged else _physical_causes(grasp, eq.q),
+        causes=() if eq.converged else physical_causes(grasp, eq.q),
     )
-
-
-def _physical_causes(grasp: Grasp, q: FloatArray) -> tuple[str, ...]:
-    """Joints on their stops and contacts at the ends of their pads at ``q``, one line each."""
-    from underact.analysis.diagnosis import contacts_at_pad_ends, joints_at_stops
-
-    stops = [cause.message() for cause in joints_at_stops(grasp, q)]
-    ends = [cause.message() for cause in contacts_at_pad_ends(grasp, q)]
-    return (*stops, *ends)
