@@ -209,3 +209,15 @@ def test_a_squeeze_past_what_the_hand_can_hold_says_how_far_it_got(
     line = one_error_line(err)
     assert code == 2 and "squeeze 2 mm: no equilibrium of the initial grasp there" in line
     assert "an equilibrium exists up to a squeeze of 0.7" in line and "lower stop" in line
+
+
+def test_an_object_larger_than_the_hand_is_named_as_such(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    code, out, err = run(
+        capfd, "report", "ihy-pinch", "--object", "cylinder:diameter=150mm", "--no-design-rules"
+    )
+    line = one_error_line(err)
+    assert code == 2 and out == ""
+    assert "the object (150 mm across) is larger than the hand's opening (about" in line
+    assert "fix: an object smaller than" in line and "qp_failed" not in line

@@ -130,33 +130,56 @@ def close_on_object(
     # Start with the tendons 0.1 mm taut: at rest the joints may sit on their stops, where a
     # tendon could only go slack (a tendon pulls, it never pushes).
     alpha = grasp.tendon_lengths(grasp.state(q, order=1)) - 1e-4
-    eq = free_hand_equilibrium(grasp, alpha, q, settings)
-    gaps = _gaps(grasp, eq.q)
-    h = 1e-6
-    for _ in range(max_iterations):
-        if np.max(np.abs(gaps)) < tol:
-            return alpha, eq
-        jac = np.empty((gaps.size, alpha.size))
-        for j in range(alpha.size):  # one-sided: shortening a tendon is always feasible
-            da = np.zeros(alpha.size)
-            da[j] = h
-            minus = free_hand_equilibrium(grasp, alpha - da, eq.q, settings)
-            jac[:, j] = (gaps - _gaps(grasp, minus.q)) / h
-        step = -np.linalg.lstsq(jac, gaps, rcond=None)[0]
-        longest = float(np.max(np.abs(step)))
-        if longest > max_step:
-            step *= max_step / longest
-        alpha = alpha + step
-        eq = free_hand_equilibrium(grasp, alpha, eq.q, settings)
+    eq: Equilibrium | None = None
+    try:
+        eq = free_hand_equilibrium(grasp, alpha, q, settings)
         gaps = _gaps(grasp, eq.q)
-    raise GraspError(
-        f"the pads do not reach the {grasp.obj.spec()} object: gaps "
+        h = 1e-6
+        for _ in range(max_iterations):
+            if np.max(np.abs(gaps)) < tol:
+                return alpha, eq
+            jac = np.empty((gaps.size, alpha.size))
+            for j in range(alpha.size):  # one-sided: shortening a tendon is always feasible
+                da = np.zeros(alpha.size)
+                da[j] = h
+                minus = free_hand_equilibrium(grasp, alpha - da, eq.q, settings)
+                jac[:, j] = (gaps - _gaps(grasp, minus.q)) / h
+            step = -np.linalg.lstsq(jac, gaps, rcond=None)[0]
+            longest = float(np.max(np.abs(step)))
+            if longest > max_step:
+                step *= max_step / longest
+            alpha = alpha + step
+            eq = free_hand_equilibrium(grasp, alpha, eq.q, settings)
+            gaps = _gaps(grasp, eq.q)
+    except EquilibriumNotFound as failed:  # the free hand cannot close that far
+        raise _not_reaching(
+            grasp, failed.result.q, "the free hand has no equilibrium as its tendons close"
+        ) from None
+    raise _not_reaching(
+        grasp,
+        eq.q,
+        "gaps "
         + ", ".join(
             f"{c.pad.name} {g * 1e3:.3g} mm" for c, g in zip(grasp.contacts, gaps, strict=True)
         )
         + f" after {max_iterations} Newton steps on the tendons (active limits: "
         + (", ".join(eq.active_limits.labels) or "none")
-        + ")"
+        + ")",
+    )
+
+
+def _not_reaching(grasp: Grasp, q: FloatArray, detail: str) -> GraspError:
+    """The error of pads that cannot be brought onto the object, with its physical cause: an
+    object larger than the hand's opening or smaller than its closed gap, else the pads off
+    the object with an ``object_xyz`` that fits them (:mod:`underact.analysis.diagnosis`)."""
+    from underact.analysis.diagnosis import object_size_causes, pad_gaps
+
+    causes = [c.message() for c in object_size_causes(grasp, q)]
+    if not causes:
+        causes = [c.message() for c in pad_gaps(grasp, q)]
+    return GraspError(
+        f"the pads do not reach the {grasp.obj.spec()} object ({detail})"
+        + ("; " + "; ".join(causes) if causes else "")
     )
 
 

@@ -54,7 +54,8 @@ def _value(value: float, unit: str) -> str:
 
 
 def _xyz(vector: Sequence[float]) -> str:
-    return " ".join(f"{v * 1e3:.4g}mm" for v in vector)
+    """A point [m] as an annotation writes it, in mm to the µm (rounding noise shown as 0)."""
+    return " ".join(f"{round(v * 1e3, 3) + 0.0:g}mm" for v in vector)
 
 
 @dataclass(frozen=True)
