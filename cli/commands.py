@@ -311,5 +311,5 @@ def report(args: argparse.Namespace) -> int:
     else:
         from underact.cli.render import print_report
 
-        print_report(data)
+        print_report(data, verbose=args.verbose)
     return 0 if data["equilibrium"]["converged"] else NO_EQUILIBRIUM

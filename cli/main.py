@@ -115,6 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip the design-rule checks (their squeeze continuation is the slow part)",
     )
+    p.add_argument(
+        "--verbose",
+        action="store_true",
+        help="also print the solver's own account of an equilibrium not found",
+    )
     p.set_defaults(run=_run, command_module="commands", command_name="report")
 
     def grasp_args(p: argparse.ArgumentParser) -> None:

@@ -13,11 +13,13 @@ from typing import Any
 from underact.cli._common import console, fmt, literal
 
 
-def print_report(d: dict[str, Any]) -> None:
+def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
     """Print the report ``d`` (a :meth:`~underact.report.Report.to_dict`) on stdout.
 
-    An equilibrium that was not found is shown as such — its status, residuals and reason —
-    without the forces, stability table and sensitivities of a grasp that does not exist.
+    An equilibrium that was not found is shown as such — its physical causes, how far the
+    squeeze got — without the forces, stability table and sensitivities of a grasp that does
+    not exist; the solver's own account (status, residuals, reason) with ``verbose``, or when
+    no physical cause is found.
     """
     out = console()
     u = d["units"]
@@ -51,7 +53,7 @@ def print_report(d: dict[str, Any]) -> None:
         )
     )
     if not eq["converged"]:
-        _print_failed(out, eq, ig, L)
+        _print_failed(out, eq, ig, L, verbose)
         _print_design_rules(out, d)
         return
     pose = eq["object_pose"]
@@ -83,12 +85,16 @@ def print_report(d: dict[str, Any]) -> None:
     _print_design_rules(out, d)
 
 
-def _print_failed(out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str) -> None:
-    out.print(
-        f"[bold red]Equilibrium NOT found[/bold red] (status {literal(eq['status'])}, after "
-        f"{eq['iterations']} SQP iterations; stationarity {eq['stationarity']:.2g}, constraint "
-        f"violation {eq['constraint_violation']:.2g}): {literal(eq['reason'])}"
-    )
+def _print_failed(
+    out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str, verbose: bool
+) -> None:
+    out.print("[bold red]Equilibrium NOT found[/bold red]")
+    if verbose or not eq["causes"]:
+        out.print(
+            f"  the solver: status {literal(eq['status'])} after {eq['iterations']} SQP "
+            f"iterations (stationarity {eq['stationarity']:.2g}, constraint violation "
+            f"{eq['constraint_violation']:.2g}): {literal(eq['reason'])}"
+        )
     for cause in eq["causes"]:
         out.print(f"  cause: {literal(cause)}")
     if eq["active_limits"] and not eq["causes"]:

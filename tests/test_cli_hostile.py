@@ -170,14 +170,18 @@ def test_a_failed_equilibrium_is_not_printed_as_a_grasp(
         capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules"
     )
     assert code == 1, err
-    assert "Equilibrium NOT found" in out
+    assert "Equilibrium NOT found" in out and "the solver:" not in out  # physics first
     assert "cause: joint 'f1_distal.mode1' is on its upper stop 1.2 rad" in out
     assert "Forces" not in out and "Tendon tensions" not in out and "Stability" not in out
+    code, out, _ = run(
+        capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules", "--verbose"
+    )
+    assert code == 1 and "the solver: status qp_failed" in out
     code, out, _ = run(
         capfd, "report", "ihy-pinch", *SHAPE, "--squeeze", "50mm", "--no-design-rules", "--json"
     )
     eq = json.loads(out)["equilibrium"]
-    assert code == 1 and eq["converged"] is False
+    assert code == 1 and eq["converged"] is False and eq["solver"]["status"] == eq["status"]
     assert any("f2_distal.mode1" in c and "upper stop" in c for c in eq["causes"])
 
 

@@ -138,6 +138,14 @@ class Report:
                 "iterations": eq.iterations,
                 "stationarity": eq.stationarity,
                 "constraint_violation": eq.constraint_violation,
+                "solver": {
+                    "status": eq.status.value,
+                    "reason": eq.reason,
+                    "iterations": eq.iterations,
+                    "stationarity": eq.stationarity,
+                    "constraint_violation": eq.constraint_violation,
+                    "infeasible": eq.infeasible,
+                },
                 "object_pose": {
                     k: conv(v, pose_units.get(k, "1")) for k, v in self.object_pose().items()
                 },
