@@ -102,6 +102,12 @@ def map(args: argparse.Namespace) -> int:
         f"nodes (step {step * 1e3:.4g} mm) in {summary['seconds']:.3g} s "
         f"({summary['nodes_per_second'] or 0:.4g} nodes/s)"
     )
+    if summary["root_rejected"]:
+        out.print(
+            f"[yellow]the initial grasp itself is not a stable grasp[/yellow] "
+            f"({literal(summary['root_rejected'])}): the map has nowhere to start; "
+            "`underact report` with the same arguments shows which condition fails"
+        )
     if not summary["complete"]:
         out.print(
             f"[yellow]incomplete:[/yellow] stopped at --max-nodes {args.max_nodes}; nodes the "

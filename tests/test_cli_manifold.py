@@ -80,3 +80,12 @@ def test_a_map_stopped_at_max_nodes_says_it_is_incomplete(
     assert "incomplete: stopped at --max-nodes 5" in out
     code, out, _ = run(capsys, "map", *BASE, "--step", "2mm", "--alpha-range", "-2mm,2mm", "--json")
     assert json.loads(out)["complete"] is True
+
+
+def test_a_map_whose_initial_grasp_is_rejected_says_so(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["map", *BASE, "--step", "1mm", "--max-friction", "0.001"]
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    assert "the initial grasp itself is not a stable grasp (friction)" in out
+    code, out, _ = run(capsys, *argv, "--json")
+    assert json.loads(out)["root_rejected"] == "friction"

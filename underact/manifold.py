@@ -172,6 +172,7 @@ class ReachableMap:
                 "fingers_interpenetrating": int(np.sum(self.clearance[ok] < 0.0)),
             },
             "complete": self.complete,
+            "root_rejected": str(self.reason[0]) if self.reason.size and self.reason[0] else None,
             "extents": {},
             "seconds": float(self.meta.get("seconds", 0.0)),
         }
