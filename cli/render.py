@@ -85,9 +85,7 @@ def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
     _print_design_rules(out, d)
 
 
-def _print_failed(
-    out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str, verbose: bool
-) -> None:
+def _print_failed(out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str, verbose: bool) -> None:
     out.print("[bold red]Equilibrium NOT found[/bold red]")
     if verbose or not eq["causes"]:
         out.print(
