@@ -252,18 +252,24 @@ def initial_grasp(
             step *= 0.25
             continue
         if require:
-            raise SqueezeNotReached(result, squeeze, done, physical_causes(grasp, result.q))
+            causes = physical_causes(grasp, result.q, squeeze_reached=done or None)
+            raise SqueezeNotReached(result, squeeze, done, causes)
         break
     return InitialGrasp(
         alpha_touch, alpha_touch - squeeze, squeeze, touch, result, touch_q, done, reached
     )
 
 
-def physical_causes(grasp: Grasp, q: FloatArray) -> tuple[str, ...]:
+def physical_causes(
+    grasp: Grasp, q: FloatArray, *, squeeze_reached: float | None = None
+) -> tuple[str, ...]:
     """Joints on their stops and contacts at the ends of their pads at ``q``, one line each
-    (:mod:`underact.analysis.diagnosis`)."""
+    (:mod:`underact.analysis.diagnosis`); ``squeeze_reached`` [m], if known, becomes the fix
+    for a joint on its stop."""
     from underact.analysis.diagnosis import contacts_at_pad_ends, joints_at_stops
 
-    stops = [cause.message() for cause in joints_at_stops(grasp, q)]
+    stops = [
+        cause.message() for cause in joints_at_stops(grasp, q, squeeze_reached=squeeze_reached)
+    ]
     ends = [cause.message() for cause in contacts_at_pad_ends(grasp, q)]
     return (*stops, *ends)

@@ -345,5 +345,13 @@ def build_report(
         sensitivity=sensitivity,
         sensitivity_refused=refused,
         rules=design_rules(eq, touch=touch, grasp=grasp, stability=stability) if rules else None,
-        causes=() if eq.converged else physical_causes(grasp, eq.q),
+        causes=()
+        if eq.converged
+        else physical_causes(
+            grasp,
+            eq.q,
+            squeeze_reached=initial.squeeze_reached
+            if eq is initial.equilibrium and 0.0 < initial.squeeze_reached < initial.squeeze
+            else None,
+        ),
     )
