@@ -204,7 +204,12 @@ def _quantity(value: Any, unit: str) -> str:
 def _print_summary(result: Any, summary: dict[str, Any], args: argparse.Namespace) -> None:
     out = console()
     rate = summary["designs_per_second"]
-    speed = f" ({rate:.3g} designs/s on {summary['workers']} workers)" if rate else ""
+    workers = summary["workers"]
+    speed = (
+        f" ({rate:.3g} designs/s on {workers} worker{'' if workers == 1 else 's'})"
+        if rate
+        else ""
+    )
     out.print(
         f"[bold]{literal(result.meta['setup']['hand'])}[/bold]: {summary['designs']} designs — "
         f"{summary['computed']} computed, {summary['skipped']} already in the file, "
