@@ -206,9 +206,7 @@ def _print_summary(result: Any, summary: dict[str, Any], args: argparse.Namespac
     rate = summary["designs_per_second"]
     workers = summary["workers"]
     speed = (
-        f" ({rate:.3g} designs/s on {workers} worker{'' if workers == 1 else 's'})"
-        if rate
-        else ""
+        f" ({rate:.3g} designs/s on {workers} worker{'' if workers == 1 else 's'})" if rate else ""
     )
     out.print(
         f"[bold]{literal(result.meta['setup']['hand'])}[/bold]: {summary['designs']} designs — "
