@@ -13,6 +13,7 @@ import os
 import re
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from underact import __version__
 from underact.errors import HandDescriptionError, InvalidArgumentError, UnderactError
@@ -24,9 +25,24 @@ sphere:diameter=40mm (mm, cm, m, in; no suffix means metres).
 """
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (with a suggestion for a mistyped choice)."""
+
+    def error(self, message: str) -> NoReturn:
+        import difflib
+
+        match = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if match:
+            choices = re.findall(r"'([^']*)'", match[2])
+            close = difflib.get_close_matches(match[1], choices, n=2)
+            if close:
+                message += f"; did you mean {' or '.join(close)}?"
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``underact`` (exposed for documentation and tests)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="underact",
         description="Mechanics of underactuated robot hands: mobility, stability, reachable poses.",
         epilog=EPILOG,

@@ -225,3 +225,26 @@ def test_an_object_larger_than_the_hand_is_named_as_such(
     assert code == 2 and out == ""
     assert "the object (150 mm across) is larger than the hand's opening (about" in line
     assert "fix: an object smaller than" in line and "qp_failed" not in line
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["repot", "ihy-pinch"], "invalid choice: 'repot'"),
+        (
+            ["report", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--units", "papr"],
+            "paper?",
+        ),
+        (["map", "ihy-pinch", "--object", "cylinder:diameter=25mm", "--max-nodes", "x"], "int"),
+        (["report", "ihy-pinch"], "required: --object"),
+    ],
+)
+def test_a_usage_error_is_one_line(
+    capfd: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    _, err = capfd.readouterr()
+    assert exit_.value.code == 2
+    line = one_error_line(err)
+    assert message in line and "--help" in line
