@@ -248,3 +248,20 @@ def test_a_usage_error_is_one_line(
     assert exit_.value.code == 2
     line = one_error_line(err)
     assert message in line and "--help" in line
+
+
+def test_a_urdf_written_in_millimetres_is_named_as_such(
+    capfd: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    text = (Path(__file__).parent / "data" / "first_hand.urdf").read_text(encoding="utf-8")
+
+    def in_mm(match: re.Match[str]) -> str:
+        return 'origin xyz="' + " ".join(f"{float(v) * 1000:g}" for v in match[1].split()) + '"'
+
+    path = tmp_path / "mm.urdf"
+    path.write_text(re.sub(r'origin xyz="([^"]*)"', in_mm, text), encoding="utf-8")
+    code, out, err = run(capfd, "info", str(path))
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert lines and all(line.startswith("underact: error: ") for line in lines)
+    assert "is the file in millimetres?" in lines[0] and f"{path}:" in lines[0]

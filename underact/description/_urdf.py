@@ -38,6 +38,9 @@ UNSUPPORTED_JOINT_TYPES = ("floating", "planar")
 MOVABLE_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 #: Tolerance on unit vectors and relative lengths when deciding whether a hand is planar.
 PLANAR_TOLERANCE = 1e-9
+#: Largest joint origin offset [m] taken for a hand (or a robot holding one): example-robot-data's
+#: largest is 0.82 m (Baxter); a URDF written in millimetres has offsets of tens of "metres".
+MAX_JOINT_OFFSET = 2.0
 
 
 @dataclass(frozen=True)
@@ -156,6 +159,14 @@ def _read_joint(
     child = _read_link_reference(element, "child", file, log, links)
     origin = _first_child(element, "origin")
     xyz = _read_vector(origin, "xyz", (0.0, 0.0, 0.0), file, log)
+    if origin is not None and max(abs(v) for v in xyz) > MAX_JOINT_OFFSET:
+        log.at(
+            file,
+            origin,
+            f"xyz={' '.join(f'{v:g}' for v in xyz)}: a joint {max(abs(v) for v in xyz):g} m "
+            f"from its parent is implausible in a hand (at most {MAX_JOINT_OFFSET:g} m); URDF "
+            "lengths are metres: is the file in millimetres?",
+        )
     rpy = _read_vector(origin, "rpy", (0.0, 0.0, 0.0), file, log)
     axis = _read_axis(element, file, log)
     lower, upper = _read_limits(element, joint_type, file, log)
