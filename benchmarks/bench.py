@@ -192,20 +192,32 @@ def cold_report(repeat: int) -> dict[str, Any]:
     }
 
 
-def full_map(step: float, rounds: int, baseline_nodes: int | None) -> dict[str, Any]:
-    """The ihy-pinch map, 20 mm cylinder; SLSQP on its nodes from the same warm starts.
+def full_map(
+    step: float,
+    rounds: int,
+    baseline_nodes: int | None,
+    *,
+    hand_name: str = "ihy-pinch",
+    shape: str = "cylinder:diameter=20mm",
+    contact: str = "rolling",
+    alpha_range: tuple[float, float] = (-0.02, 0.02),
+) -> dict[str, Any]:
+    """A map (by default the ihy-pinch map, 20 mm cylinder); SLSQP on its nodes from the same
+    warm starts.
 
     ``rounds`` times: our map, then SLSQP on each node (interleaved, so that both see the
     same state of the machine); ours is the best map, SLSQP the sum of each node's best.
     """
-    hand = underact.load_hand("ihy-pinch")
-    grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
+    hand = underact.load_hand(hand_name)
+    grasp = underact.Grasp(hand, underact.parse_object(shape), contact)
     root = initial_grasp(grasp).equilibrium
     problems: list[EquilibriumProblem] = []
 
     def run() -> Any:
         problems.clear()
-        return map_manifold(grasp, root, step=step, observe=problems.extend)
+        return map_manifold(
+            grasp, root, step=step, alpha_range=alpha_range, observe=problems.extend
+        )
 
     run()  # first use: the hand's collision geometry is loaded
     seconds, m = np.inf, None
@@ -243,7 +255,8 @@ def full_map(step: float, rounds: int, baseline_nodes: int | None) -> dict[str, 
     ms_ours = 1e3 * seconds / nodes
     ms_base = 1e3 * t_base / max(len(picked), 1)
     return {
-        "problem": f"ihy-pinch map, 20 mm cylinder, {step * 1e3:g} mm step",
+        "problem": f"{hand_name} map, {shape}, {contact}, {step * 1e3:g} mm step, "
+        f"±{alpha_range[1] * 1e3:g} mm",
         "nodes": nodes,
         "stable": stable,
         "seconds_ours": seconds,
@@ -408,6 +421,15 @@ def main() -> int:
 
     sample()
     mapped = full_map(0.001 if quick else 0.00025, 2 if quick else 4, 60 if quick else None)
+    tripod = full_map(
+        0.001 if quick else 0.00025,
+        1 if quick else 2,
+        60 if quick else None,
+        hand_name="ihy-tripod",
+        shape="sphere:diameter=40mm",
+        contact="point",
+        alpha_range=(-0.002, 0.002),
+    )
     sample()
     start = startup(3 if quick else 7)
     mem = memory(5_000 if quick else 100_000)
@@ -428,6 +450,15 @@ def main() -> int:
         f"{mapped['problem'] + ', per node (ours: solve + judge)':72s} "
         f"{mapped['ms_per_node_ours']:7.3f}ms {mapped['ms_per_node_slsqp']:7.2f}ms "
         f"{mapped['ratio_vs_slsqp']:6.1f}x {mapped['max_difference']:9.1e}"
+    )
+    print(
+        f"{tripod['problem'] + ', per node':72s} "
+        f"{tripod['ms_per_node_ours']:7.3f}ms {tripod['ms_per_node_slsqp']:7.2f}ms "
+        f"{tripod['ratio_vs_slsqp']:6.1f}x {tripod['max_difference']:9.1e}"
+    )
+    print(
+        f"tripod map: {tripod['nodes']} nodes ({tripod['stable']} stable) in "
+        f"{tripod['seconds_ours'] * 1e3:.0f} ms = {tripod['nodes_per_second']:.0f} nodes/s"
     )
     print(
         f"map: {mapped['nodes']} nodes ({mapped['stable']} stable) in "
@@ -470,6 +501,7 @@ def main() -> int:
             "problems": rows,
         },
         "map": mapped,
+        "tripod_map": tripod,
         "cold_report": cold,
         "startup": start,
         "memory": mem,
