@@ -153,6 +153,9 @@ def lengths(text: str, flag: str, count: int, *, largest: float) -> list[float]:
     return [length(item, flag, largest=largest, signed=True) for item in items]
 
 
+#: Figure files the commands write.
+FIGURES = (".png", ".svg")
+
 #: Largest magnitude [m] of a tendon change from the initial grasp (a hand's travel is far less).
 MAX_TRAVEL = 0.5
 

@@ -154,6 +154,21 @@ def build_parser() -> argparse.ArgumentParser:
             help="drop grasps needing a friction coefficient above MU",
         )
 
+    def map_bounds_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--alpha-range",
+            default="-20mm,20mm",
+            metavar="LO,HI",
+            help="bounds on each tendon's change from the initial grasp (-20mm,20mm)",
+        )
+        p.add_argument(
+            "--max-nodes",
+            type=int,
+            default=100_000,
+            metavar="N",
+            help="stop a map after N grid nodes (100000)",
+        )
+
     p = sub.add_parser(
         "map",
         help="map the reachable object poses by a breadth-first search of tendon inputs",
@@ -162,19 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     grasp_args(p)
     p.add_argument("--step", default="0.25mm", metavar="LENGTH", help="grid step (0.25mm)")
-    p.add_argument(
-        "--alpha-range",
-        default="-20mm,20mm",
-        metavar="LO,HI",
-        help="bounds on each tendon's change from the initial grasp (-20mm,20mm)",
-    )
-    p.add_argument(
-        "--max-nodes",
-        type=int,
-        default=100_000,
-        metavar="N",
-        help="stop after N grid nodes (100000)",
-    )
+    map_bounds_args(p)
     p.add_argument("--out", metavar="FILE.npz", help="save the map (versioned, atomic)")
     p.add_argument("--csv", metavar="FILE.csv", help="also export one row per node")
     p.add_argument("--plot", metavar="FILE", help="write the map figure (.png or .svg)")
@@ -222,15 +225,7 @@ a * in a name applies the value to every match (spring.f*_proximal.stiffness). V
     )
     p.add_argument("--seed", type=int, metavar="S", help="seed of the Latin hypercube (0)")
     p.add_argument("--map-step", default="0.5mm", metavar="LENGTH", help="map grid step (0.5mm)")
-    p.add_argument(
-        "--alpha-range",
-        default="-20mm,20mm",
-        metavar="LO,HI",
-        help="bounds on each tendon's change from the initial grasp (-20mm,20mm)",
-    )
-    p.add_argument(
-        "--max-nodes", type=int, default=100_000, metavar="N", help="largest map (100000)"
-    )
+    map_bounds_args(p)
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (one per core)")
     p.add_argument(
         "--scheduler", metavar="tcp://HOST:PORT", help="submit to this Dask scheduler instead"
@@ -306,6 +301,15 @@ FLAG_OF_PARAMETER = {
     "waypoints": "--path",
     "units": "--units",
     "tips": "--pads",
+    # underact.sweeping
+    "vary": "--vary",
+    "samples": "--samples",
+    "workers": "--workers",
+    "scheduler": "--scheduler",
+    "map_step": "--map-step",
+    "metric": "--plot-metric",
+    "axes": "--plot-axes",
+    "out": "--out",
 }
 
 #: Flags whose value may start with ``-`` (a negative length): ``--delta-alpha -0.5mm,0.5mm``

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from underact.cli._common import (
+    FIGURES,
     MAX_TRAVEL,
     alpha_range,
     check_output,
@@ -22,9 +23,6 @@ from underact.cli._common import (
 from underact.cli.commands import grasp_from_args
 from underact.errors import InvalidArgumentError
 from underact.manifold import MAX_FOLLOW_STEPS
-
-#: Figure files the commands write.
-FIGURES = (".png", ".svg")
 
 
 def _initial(args: argparse.Namespace) -> tuple[Any, Any]:

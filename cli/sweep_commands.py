@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from underact.cli._common import (
+    FIGURES,
     alpha_range,
     check_output,
     console,
@@ -17,29 +18,6 @@ from underact.cli._common import (
 )
 from underact.errors import InvalidArgumentError
 
-#: The flag of each parameter of :func:`underact.sweeping.sweep` and its helpers.
-FLAGS = {
-    "vary": "--vary",
-    "samples": "--samples",
-    "workers": "--workers",
-    "scheduler": "--scheduler",
-    "map_step": "--map-step",
-    "squeeze": "--squeeze",
-    "metric": "--plot-metric",
-    "axes": "--plot-axes",
-    "out": "--out",
-    "contacts": "--contact",
-    "pads": "--pads",
-    "object": "--object",
-    "max_friction": "--max-friction",
-    "max_nodes": "--max-nodes",
-    "alpha_range": "--alpha-range",
-}
-
-
-#: Figure files the command writes.
-FIGURES = (".png", ".svg")
-
 
 def sweep(args: argparse.Namespace) -> int:
     """``underact sweep``."""
@@ -49,11 +27,6 @@ def sweep(args: argparse.Namespace) -> int:
         return _sweep(args)
     except SweepFileError as exc:
         raise InvalidArgumentError(f"--out: {exc}") from None
-    except InvalidArgumentError as exc:
-        flag = FLAGS.get(exc.parameter or "")
-        if flag is None:
-            raise
-        raise InvalidArgumentError(exc.for_flag(flag)) from None
 
 
 def _sweep(args: argparse.Namespace) -> int:
