@@ -458,13 +458,14 @@ def bodies_map(
     hand_name: str = "ihy-pinch",
     shape: str = "cylinder:diameter=20mm",
     contact: str = "rolling",
-    squeeze: float = 0.0013,
+    squeeze: float = 0.0015,
     alpha_range: tuple[float, float] = (-0.02, 0.02),
     max_nodes: int = 100_000,
 ) -> dict[str, Any]:
     """A map with body contacts (the default ``bodies="contact"``), and the share of its time
-    in hpp-fcl's distance queries. The squeeze is 1.3 mm: with the assumed iHY geometry the
-    fingertips meet and lock the pads before the 2 mm of the other maps."""
+    in hpp-fcl's distance queries. The pinch's squeeze is the README's 1.5 mm: with the assumed
+    iHY geometry its fingertips meet at 1.6 mm and buckle past each other before the 2 mm of
+    the other maps."""
     from underact import bodies as b
 
     hand = underact.load_hand(hand_name)

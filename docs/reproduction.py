@@ -263,6 +263,22 @@ def generate() -> str:
     return "\n".join(out)
 
 
+def where_tips_meet(grasp: underact.Grasp, upto: float = 0.002) -> float:
+    """The squeeze [m] at which a body pair first touches on the way to ``upto`` (bisection to
+    ``upto``/2¹⁰ on whether the initial grasp holds a body contact or touches one)."""
+    from underact.grasping import initial_grasp
+
+    def met(squeeze: float) -> bool:
+        eq = initial_grasp(grasp, squeeze=squeeze, require=False).equilibrium
+        return bool(eq.problem.bodies) or eq.clearance <= 1e-7
+
+    lo, hi = 0.0, upto
+    for _ in range(10):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if met(mid) else (mid, hi)
+    return hi
+
+
 def workspace_section() -> list[str]:
     """§4.4: the reachable workspace of a 20 mm cylinder, and the tripod's three-tendon map."""
     from underact.grasping import initial_grasp
@@ -292,7 +308,9 @@ def workspace_section() -> list[str]:
     # the same with body contacts (the default): where the 2 mm squeeze stops, and the map of a
     # squeeze the fingertips allow
     touching = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
-    reached = initial_grasp(touching, squeeze=0.002, require=False).squeeze_reached
+    meet = where_tips_meet(touching)
+    deep = initial_grasp(touching, squeeze=0.002, require=False)
+    turned = abs(float(deep.equilibrium.q[touching.object_q][2]))
     b_root = initial_grasp(touching, squeeze=BODIES_SQUEEZE).equilibrium
     bs = map_manifold(touching, b_root, step=MAP_STEP, alpha_range=(-0.02, 0.02)).summary()
     t_touching = underact.Grasp(t_hand, underact.parse_object("sphere:diameter=25mm"), "point")
@@ -319,7 +337,11 @@ def workspace_section() -> list[str]:
         " interpenetrate, so"
         f" {summary['nodes']['stable'] - crossing} are physically possible. This map is the"
         " pads-only mechanics of the paper's model (`--bodies ignore`). With body contacts (the"
-        f" default) the 2 mm squeeze stops at about {reached * 1e3:.2g} mm, where the fingertips meet;"
+        f" default) the fingertips meet at a squeeze of about {meet * 1e3:.2g} mm. Pressed"
+        " together by a deeper squeeze, they buckle: one fingertip slides over the other and the"
+        f" object turns, by {turned:.2g} rad at {deep.squeeze_reached * 1e3:.2g} mm, to one side or"
+        " the other (the two mirror images are equilibria alike, and rounding picks one; a real"
+        " hand's imperfections pick it there);"
         f" from a {BODIES_SQUEEZE * 1e3:g} mm squeeze the map has {bs['nodes']['stable']} stable"
         f" grasps of {bs['nodes']['visited']} nodes, {bs['nodes']['with_body_contacts']} of them"
         f" holding a body contact, {bs['nodes']['fingers_interpenetrating']} interpenetrating.",

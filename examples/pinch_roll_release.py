@@ -20,7 +20,7 @@ MM = 1e-3  # [m] per [mm]
 
 hand = underact.load_hand("ihy-pinch")
 grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
-root = underact.initial_grasp(grasp, squeeze=1 * MM).equilibrium  # fingertips meet at 1.91 mm
+root = underact.initial_grasp(grasp, squeeze=1 * MM).equilibrium  # fingertips meet at 1.6 mm
 
 # tendon changes from the initial grasp [m]: pinch, roll, release
 path = [[0, 0], [-0.25 * MM, -0.25 * MM], [-2.25 * MM, 1.75 * MM], [3.5 * MM, 7.5 * MM]]

@@ -98,7 +98,7 @@ def test_gap_rows_match_hpp_fcl_and_central_differences(pinch_in_contact: Any) -
     checked = set()
     h = 1e-7
     for k in range(len(bodies.pairs)):
-        g, jac, kept = bodies.rows(q, grasp.to_pinocchio(q), [k], 2)
+        g, jac, kept = bodies.pair_rows(q, grasp.to_pinocchio(q), [k], 2)
         assert abs(g[0] - gaps[k]) < 1e-8  # the feature model is hpp-fcl's distance
         checked.add(kept[0][0].model.case)
         hess = bodies.curvature(kept, np.array([1.0]))
@@ -108,8 +108,8 @@ def test_gap_rows_match_hpp_fcl_and_central_differences(pinch_in_contact: Any) -
             e = np.zeros(grasp.nv)
             e[i] = h
             qp, qm = grasp.integrate(q, e), grasp.integrate(q, -e)
-            gp, jp, _ = bodies.rows(qp, grasp.to_pinocchio(qp), [k], 1)
-            gm, jm, _ = bodies.rows(qm, grasp.to_pinocchio(qm), [k], 1)
+            gp, jp, _ = bodies.pair_rows(qp, grasp.to_pinocchio(qp), [k], 1)
+            gm, jm, _ = bodies.pair_rows(qm, grasp.to_pinocchio(qm), [k], 1)
             num_j[i] = (gp[0] - gm[0]) / (2 * h)
             num_h[i] = (jp[0] - jm[0]) / (2 * h)
         if not np.all(np.isfinite(num_h)):
@@ -251,3 +251,89 @@ def test_gap_values_alone_equal_the_rows(pinch_in_contact: Any) -> None:
     every = list(range(len(bodies.pairs)))
     g, _, _ = bodies.rows(eq.q, q_pin, every)
     np.testing.assert_allclose(bodies.gap_values(q_pin, every), g, rtol=0, atol=1e-15)
+
+
+def test_one_contact_per_two_bodies_held_on_the_closest_shape(pinch_in_contact: Any) -> None:
+    """The pairs between the same two rigid bodies are one group (a distal link's box and its
+    rounded tip against the other distal link: four pairs), and a held pair's row is the gap of
+    its group's closest pair (``min_k g_k``), whichever of them is named."""
+    grasp, eq = pinch_in_contact
+    bodies = grasp.bodies
+    pairs = bodies.pairs
+    tips = [
+        k
+        for k, p in enumerate(pairs)
+        if {p.link_a, p.link_b} == {"f1_distal_link", "f2_distal_link"}
+    ]
+    assert len(tips) == 4 and all(bodies.groups[k] == tuple(tips) for k in tips)
+    assert all(
+        {pairs[m].link_a, pairs[m].link_b} == {pairs[k].link_a, pairs[k].link_b}
+        for k in range(len(pairs))
+        for m in bodies.groups[k]
+    )
+    q, q_pin = eq.q, grasp.to_pinocchio(eq.q)
+    gaps = bodies.gaps(q_pin)
+    for k in range(len(pairs)):
+        g, jac, kept = bodies.rows(q, q_pin, [k])
+        closest = min(bodies.groups[k], key=lambda m: gaps[m])
+        assert kept[0][0].pair.index == closest
+        g1, jac1, _ = bodies.pair_rows(q, q_pin, [closest])
+        np.testing.assert_array_equal(g, g1)
+        np.testing.assert_array_equal(jac, jac1)
+        assert abs(g[0] - gaps[list(bodies.groups[k])].min()) < 1e-8
+
+
+def _mirror(grasp: Any, q: np.ndarray) -> np.ndarray:
+    """The pinch's configuration mirrored in its symmetry plane: the fingers (and their pads'
+    contact coordinates) swapped, the object's x and ψ negated."""
+    half = grasp.n_theta // 2
+    out = q.copy()
+    out[:half], out[half : 2 * half] = q[half : 2 * half], q[:half]
+    start = grasp.object_q.start
+    pads = slice(2 * half, start)
+    out[pads] = q[pads][::-1]
+    out[start] *= -1.0
+    out[start + 2] *= -1.0
+    return out
+
+
+def test_fingertips_squeezed_together_buckle_to_either_side() -> None:
+    """The 20 mm pinch squeezed 2 mm: its fingertips meet at about 1.6 mm and, pressed on, one
+    slides over the other and the object turns. That equilibrium holds one body contact
+    (pushing, no interpenetration), and its mirror image is an equilibrium alike: solved from
+    the mirrored configuration it stays there, with the tendons' tensions swapped."""
+    from underact.equilibrium import build_equilibrium, solve_equilibrium
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    start = underact.initial_grasp(grasp, squeeze=0.002)
+    eq = start.equilibrium
+    assert start.squeeze_reached == pytest.approx(0.002)
+    assert eq.converged and len(eq.problem.bodies) == 1
+    assert eq.body_forces[0] > 0.1 and eq.clearance > -1e-9
+    psi = eq.q[grasp.object_q][2]
+    assert abs(psi) > 0.3  # buckled: the object turned
+    assert abs(eq.mu[0] - eq.mu[1]) > 1.0  # the tendons no longer pull alike
+    mirrored = solve_equilibrium(
+        build_equilibrium(grasp, start.alpha[::-1], guess=_mirror(grasp, eq.q))
+    )
+    assert mirrored.converged
+    np.testing.assert_allclose(mirrored.q, _mirror(grasp, eq.q), atol=1e-8)
+    np.testing.assert_allclose(mirrored.mu, eq.mu[::-1], rtol=1e-7)
+    np.testing.assert_allclose(mirrored.body_forces, eq.body_forces, rtol=1e-7)
+
+
+def test_steps_of_rows_with_numbers_that_are_not_finite_fail_alone() -> None:
+    """A row whose Jacobian is not finite (a body pair without a distance) gets no step and a
+    reason; the other rows of the batch get theirs."""
+    from underact.equilibrium import SolverSettings
+    from underact.equilibrium.qp import sqp_steps
+
+    H = np.stack([np.eye(2), np.eye(2)])
+    g = np.array([[1.0, 0.0], [1.0, 0.0]])
+    J = np.array([[[1.0, 1.0]], [[np.nan, 1.0]]])
+    c = np.zeros((2, 1))
+    lo, hi = np.full((2, 2), -1.0), np.full((2, 2), 1.0)
+    steps = sqp_steps(H, g, J, c, lo, hi, SolverSettings())
+    assert steps.solved.tolist() == [True, False]
+    assert "not finite" in steps.failure[1] and 0 not in steps.failure
+    np.testing.assert_allclose(steps.d[0], [-0.5, 0.5], atol=1e-14)  # min ½|d|² + d₀, d₀ + d₁ = 0

@@ -59,6 +59,9 @@ FEATURE_TOL = 1e-7
 #: Tolerance of hpp-fcl's GJK and EPA iterations [m] (its defaults leave witness points
 #: microns off on curved shapes).
 _QUERY_TOL = 1e-10
+#: How far [m] outside its shape's bounding sphere a witness point may lie (hpp-fcl's
+#: tolerance) and still be one.
+_WITNESS_SLACK = 1e-6
 #: A normal component below this does not put a witness on a face.
 _NORMAL_TOL = 1e-6
 
@@ -131,6 +134,21 @@ class Feature:
     origin: FloatArray
     direction: FloatArray
     radius: float
+
+
+def _bounding_radius(shape: Any) -> float:
+    """The radius [m] of a sphere about a primitive shape's centre that holds it."""
+    import coal
+
+    if isinstance(shape, coal.Box):
+        return float(np.linalg.norm(np.asarray(shape.halfSide, dtype=float)))
+    if isinstance(shape, coal.Cylinder):
+        return float(np.hypot(shape.radius, shape.halfLength))
+    if isinstance(shape, coal.Capsule):
+        return float(shape.radius + shape.halfLength)
+    if isinstance(shape, coal.Sphere):
+        return float(shape.radius)
+    return float("inf")  # (meshes take no part in body contacts)
 
 
 def _frame_placement(model: pin.Model, geom: Any) -> pin.SE3:
@@ -395,6 +413,8 @@ class BodyContacts:
     Attributes:
         pairs: The pairs that can touch, in the geometry model's pair order.
         excluded: The pairs left out and why.
+        groups: For each pair, the pairs between the same two rigid bodies (itself among
+            them): one contact, held on whichever of them is closest (:meth:`touching`).
         geometry: Pinocchio's collision model (the hand's URDF geometry and the object).
     """
 
@@ -403,12 +423,14 @@ class BodyContacts:
     geometry: Any
     model: pin.Model
     G: FloatArray
+    groups: list[tuple[int, ...]]
     _data: Any = field(repr=False)
     _geometry_data: Any = field(repr=False)
     _frames: list[int] = field(repr=False)
     _shapes: list[Any] = field(repr=False)
     _placements: list[pin.SE3] = field(repr=False)
     _ends: list[tuple[int, int]] = field(repr=False)
+    _reach: list[float] = field(repr=False)
     _supports: dict[int, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -477,6 +499,7 @@ class BodyContacts:
         )
         data = model.createData()
         candidates: list[tuple[int, int, str, str, str]] = []
+        body_of = [root(link) if link in body else link for link in link_of]
         del objects
         across_a_joint: list[tuple[int, int]] = []  # neighbours: left out, listed last
         for i in range(count):
@@ -508,13 +531,20 @@ class BodyContacts:
         excluded += [ExcludedPair(names[i], names[j], neighbours_why) for i, j in across_a_joint]
         pairs: list[BodyPair] = []
         all_names = [*names, OBJECT_GEOMETRY]
+        all_bodies = [*body_of, OBJECT_GEOMETRY]
         ends = []
+        members: dict[frozenset[str], list[int]] = {}
         for i, j, la, lb, kind in candidates:
             geometry.addCollisionPair(pin.CollisionPair(i, j))
+            members.setdefault(frozenset((all_bodies[i], all_bodies[j])), []).append(len(pairs))
             pairs.append(BodyPair(all_names[i], all_names[j], la, lb, kind, len(pairs)))
             ends.append((i, j))
         if not pairs:
             return None
+        groups: list[tuple[int, ...]] = [()] * len(pairs)
+        for group in members.values():
+            for k in group:
+                groups[k] = tuple(group)
         gdata = geometry.createData()
         for req in gdata.distanceRequests:  # witness points precise enough to name features
             req.enable_signed_distance = True
@@ -527,12 +557,14 @@ class BodyContacts:
             geometry,
             model,
             G,
+            groups,
             data,
             gdata,
             [o.parentFrame for o in objs],
             [o.geometry for o in objs],
             [_frame_placement(model, o) for o in objs],
             ends,
+            [_bounding_radius(o.geometry) + _WITNESS_SLACK for o in objs],
         )
 
     @property
@@ -588,12 +620,27 @@ class BodyContacts:
     def gap_values(self, q_pin: FloatArray, active: Sequence[int]) -> FloatArray:
         """The gaps ``g`` (k,) of the ``active`` pairs at one configuration as :meth:`rows`
         computes them, without their derivatives (for the line search)."""
-        d = self.active_distances(q_pin, active)
+        d = self.active_distances(q_pin, self._members(active))
         out = np.empty(len(active))
-        for r, k in enumerate(active):
+        for r, k in enumerate(self.touching(active, d.gap)):
             pg = self.pair_geometry(k, d, world=True)
             out[r] = gap_function(pg.model, [item.local for item in pg.model.items])[0]
         return out
+
+    def touching(self, active: Sequence[int], gaps: FloatArray) -> list[int]:
+        """For each active pair, the pair of its group (:attr:`groups`) of least gap in
+        ``gaps`` (the first of a tie): the shapes of the two bodies that touch.
+
+        The two bodies are one contact, their gap the least over their shapes: a link drawn as
+        a box with a rounded tip (a cylinder tangent to its faces) meets another body across
+        the seam of its two shapes with one contact, whose gap ``min_k g_k`` is continuous with
+        its gradient across the seam. Held as two rows, the two pairs' rows would be nearly
+        dependent there (docs/derivations.md, "Body contacts")."""
+        return [min(self.groups[k], key=lambda m: float(gaps[m])) for k in active]
+
+    def _members(self, active: Sequence[int]) -> list[int]:
+        """Every pair of the groups of ``active``, in index order."""
+        return sorted({m for k in active for m in self.groups[int(k)]})
 
     def active_distances(self, q_pin: FloatArray, active: Sequence[int]) -> Distances:
         """:meth:`distances` of the ``active`` pairs only (rows in that order)."""
@@ -613,15 +660,32 @@ class BodyContacts:
         query is repeated at hpp-fcl's default tolerance (10⁻⁶ m)."""
         r = pin.computeDistance(self.geometry, self._geometry_data, k)
         out = (float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
-        if np.isfinite(out[0]) and all(np.all(np.isfinite(v)) for v in out[1:]):
+        if self._plausible(k, out):
             return out
         req = self._geometry_data.distanceRequests[k]
         req.gjk_tolerance = req.epa_tolerance = 1e-6
         try:
             r = pin.computeDistance(self.geometry, self._geometry_data, k)
-            return float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal
+            out = (float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
         finally:
             req.gjk_tolerance = req.epa_tolerance = _QUERY_TOL
+        if self._plausible(k, out):
+            return out
+        nan = np.full(3, np.nan)  # no distance here: the solver stops this configuration
+        return float("nan"), nan, nan, nan
+
+    def _plausible(self, k: int, out: tuple[float, FloatArray, FloatArray, FloatArray]) -> bool:
+        """Whether hpp-fcl's answer for pair ``k`` is a distance: finite, with each witness
+        point within its shape's bounding sphere (deep interpenetration can leave EPA with
+        points at ±10³⁰⁸ m, which are finite)."""
+        gap, pa, pb, normal = out
+        if not (np.isfinite(gap) and np.all(np.isfinite(normal))):
+            return False
+        for point, g in zip((pa, pb), self._ends[k], strict=True):
+            centre = self._geometry_data.oMg[g].translation
+            if not float(np.linalg.norm(np.asarray(point) - centre)) <= self._reach[g]:
+                return False
+        return True
 
     def frames_of(self, active: Sequence[int]) -> list[int]:
         """The Pinocchio frames the active pairs read."""
@@ -650,14 +714,31 @@ class BodyContacts:
     def rows(
         self, q: FloatArray, q_pin: FloatArray, active: Sequence[int], order: int = 1
     ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
-        """Gaps ``g`` (k,) and their Jacobian ``∂g/∂q`` (k, nv) of the ``active`` pairs at one
-        configuration, and what their curvature needs (:meth:`curvature` evaluates the second
-        derivatives itself when asked, so ``order`` is kept for the callers' symmetry)."""
-        d = self.active_distances(q_pin, active)
-        geoms = [self.pair_geometry(k, d) for k in active]
-        state = self._state(q, q_pin, self.frames_of(active), 1)
-        g = np.empty(len(active))
-        jac = np.empty((len(active), self.G.shape[1]))
+        """Gaps ``g`` (k,) and their Jacobian ``∂g/∂q`` (k, nv) of the contacts of the
+        ``active`` pairs at one configuration, each on the pair of its group that is closest
+        (:meth:`touching`), and what their curvature needs (:meth:`curvature` evaluates the
+        second derivatives itself when asked, so ``order`` is kept for the callers'
+        symmetry)."""
+        return self.pair_rows(q, q_pin, active, order, closest=True)
+
+    def pair_rows(
+        self,
+        q: FloatArray,
+        q_pin: FloatArray,
+        pairs: Sequence[int],
+        order: int = 1,
+        *,
+        closest: bool = False,
+    ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
+        """:meth:`rows` on exactly the shapes of ``pairs`` (``closest``: on the closest pair of
+        each one's group instead)."""
+        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
+        d = self.active_distances(q_pin, members)
+        chosen = self.touching(pairs, d.gap) if closest else list(pairs)
+        geoms = [self.pair_geometry(k, d) for k in chosen]
+        state = self._state(q, q_pin, self.frames_of(chosen), 1)
+        g = np.empty(len(chosen))
+        jac = np.empty((len(chosen), self.G.shape[1]))
         kept = []
         for r, pg in enumerate(geoms):
             x, jx = _items(state, pg)

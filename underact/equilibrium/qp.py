@@ -79,6 +79,38 @@ def sqp_steps(
     symmetric already (``H`` is not modified either way)."""
     n_batch, n = g.shape
     m = J.shape[1]
+    finite = (
+        np.isfinite(H).all(axis=(-2, -1))
+        & np.isfinite(g).all(axis=-1)
+        & np.isfinite(J).all(axis=(-2, -1))
+        & np.isfinite(c).all(axis=-1)
+    )
+    if not finite.all():  # no step from numbers that are not (no distance of a body pair)
+        good = np.flatnonzero(finite)
+        sub = sqp_steps(
+            H[good], g[good], J[good], c[good], lo[good], hi[good], settings, symmetric=symmetric
+        )
+        steps = Steps(
+            np.zeros((n_batch, n)),
+            np.zeros((n_batch, m)),
+            np.zeros((n_batch, n)),
+            np.ones(n_batch),
+            np.zeros(n_batch, dtype=bool),
+            {int(good[k]): text for k, text in sub.failure.items()},
+            np.zeros(n_batch, dtype=bool),
+        )
+        steps.d[good], steps.y[good], steps.z[good] = sub.d, sub.y, sub.z
+        steps.tau[good], steps.solved[good], steps.infeasible[good] = (
+            sub.tau,
+            sub.solved,
+            sub.infeasible,
+        )
+        for i in np.flatnonzero(~finite).tolist():
+            steps.failure[i] = (
+                "the problem's functions are not finite at this configuration (a body pair "
+                "without a distance: its shapes deep through each other)"
+            )
+        return steps
     # J of full row rank first (the KKT system refuses any other), with the rank where refused
     W = convexify(H, J, settings.curvature_floor, full_rank=True, symmetric=symmetric)
     K = kkt_matrix(W, J)

@@ -32,7 +32,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from underact.bodies import ADD_GAP, DROP_FORCE, START_GAP
+from underact.bodies import ADD_GAP, DROP_FORCE, START_GAP, BodyContacts
 from underact.equilibrium.problem import EquilibriumProblem
 from underact.equilibrium.result import Equilibrium
 
@@ -53,7 +53,7 @@ def solve_unilateral(
     n = len(problems)
     out: list[Equilibrium | None] = [None] * n
     current = list(problems)
-    tried: list[set[tuple[int, ...]]] = [set() for _ in range(n)]
+    tried: list[set[tuple[int, ...]]] = [set() for _ in range(n)]  # by _key
     pending: list[int] = []
     plain: list[int] = []
     for i, p in enumerate(problems):
@@ -63,12 +63,11 @@ def solve_unilateral(
             continue
         if not p.bodies:
             gaps = _gaps(p, p.guess)
-            start = tuple(
-                int(k) for k in np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH))
-            )
+            near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
+            start = _one_per_group(bodies, near, gaps)
             if start:
                 current[i] = replace(p, bodies=start)
-        tried[i].add(current[i].bodies)
+        tried[i].add(_key(bodies, current[i].bodies))
         pending.append(i)
     if plain:
         for i, r in zip(plain, solve_batches([problems[i] for i in plain]), strict=True):
@@ -81,17 +80,28 @@ def solve_unilateral(
         again: list[int] = []
         for i, r in zip(pending, results, strict=True):
             p = current[i]
+            bodies = p.grasp.bodies
+            assert bodies is not None
             gaps = _gaps(p, r.q)
             k = int(np.argmin(gaps))
+            if p.bodies:  # named by the shapes that touch at the solution (rows unchanged)
+                p = replace(p, bodies=tuple(bodies.touching(p.bodies, gaps)))
+                r = replace(r, problem=p)
             r = replace(r, clearance=float(gaps[k]), clearance_pair=k)
             out[i] = r
             if not r.converged:
                 continue
             held = set(p.bodies)
-            entering = [int(j) for j in np.flatnonzero(gaps < -ADD_GAP) if int(j) not in held]
+            held_groups = {bodies.groups[j] for j in held}
+            entering = [
+                int(j)
+                for j in np.flatnonzero(gaps < -ADD_GAP)
+                if bodies.groups[j] not in held_groups
+            ]
             if entering:
                 guess = problems[i].guess
                 entering = _first_to_touch(p, guess, r.q, entering)
+                entering = list(_one_per_group(bodies, entering, gaps))
                 new = tuple(sorted(held | set(entering)))
             else:
                 forces = r.body_forces
@@ -100,14 +110,31 @@ def solve_unilateral(
                 leaving = p.bodies[int(np.argmin(forces))]
                 new = tuple(j for j in p.bodies if j != leaving)
                 guess = r.q
-            if new in tried[i]:
+            if _key(bodies, new) in tried[i]:
                 continue  # the active set would repeat: left as it is
-            tried[i].add(new)
+            tried[i].add(_key(bodies, new))
             current[i] = replace(p, bodies=new, guess=guess)
             again.append(i)
         pending = again
     assert all(r is not None for r in out)
     return [r for r in out if r is not None]
+
+
+def _one_per_group(bodies: BodyContacts, pairs: list[int], gaps: np.ndarray) -> tuple[int, ...]:
+    """Of ``pairs``, the one of least gap between each two bodies (:attr:`BodyContacts.groups`:
+    one contact, held on the shapes closest)."""
+    best: dict[tuple[int, ...], int] = {}
+    for k in pairs:
+        group = bodies.groups[k]
+        if group not in best or gaps[k] < gaps[best[group]]:
+            best[group] = k
+    return tuple(sorted(best.values()))
+
+
+def _key(bodies: BodyContacts, held: tuple[int, ...]) -> tuple[int, ...]:
+    """The contacts ``held`` stand for (a group's first pair for each), to tell active sets
+    apart."""
+    return tuple(sorted(bodies.groups[k][0] for k in held))
 
 
 def _first_to_touch(
