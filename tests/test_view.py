@@ -221,10 +221,158 @@ def test_view_draws_the_body_contacts_of_the_shown_configuration(tmp_path: Path)
     mv.write_static_html(grasp, eq.q[None, :], out)
     cmds = [c for c in _commands(out.read_text(encoding="utf-8")) if "body_contacts" in c["path"]]
     (shape,) = [c for c in cmds if c["type"] == "set_object"]
-    assert shape["path"] == f"/meshcat/{mv.BODY_CONTACT_NODE}/0"
+    assert shape["path"] == f"/meshcat/{mv.BODY_CONTACT_NODE}/{eq.problem.bodies[0]}"
     assert shape["object"]["geometries"][0]["type"] == "SphereGeometry"
+    assert shape["object"]["materials"][0]["depthTest"] is False  # drawn over the fingers
     (placed,) = [c for c in cmds if c["type"] == "set_transform"]
     np.testing.assert_allclose(np.array(placed["matrix"]).reshape(4, 4).T[:3, 3], point, atol=1e-6)
+    (shown,) = [c for c in cmds if c["type"] == "set_property"]
+    assert (shown["property"], shown["value"]) == ("visible", True)
+
+
+# ------------------------------------------------------------------ body contacts, frame by frame
+#: The pinch's follow path that rolls the 25 mm object until the fingertips meet, squeezes on
+#: a little and comes back: the fingertips touch in a few frames in the middle only.
+MEETING_PATH = np.array([[0.0, 0.0], [0.0, -1.75], [0.0, 0.0]]) * 1e-3
+
+
+def _meeting(bodies: str) -> tuple[underact.Grasp, Any]:
+    from underact.manifold import follow
+
+    grasp = underact.Grasp(
+        underact.load_hand("ihy-pinch"),
+        underact.parse_object("cylinder:diameter=25mm"),
+        bodies=bodies,
+    )
+    root = initial_grasp(grasp, squeeze=0.0015).equilibrium
+    return grasp, follow(grasp, root, MEETING_PATH, step=0.00025)
+
+
+def _body_contact_commands(html: str) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The scene commands on the body-contact spheres, and their animation clips by path."""
+    cmds = _commands(html)
+    prefix = f"/meshcat/{mv.BODY_CONTACT_NODE}"
+    scene = [c for c in cmds if c.get("path", "").startswith(prefix)]
+    anims = [c for c in cmds if c["type"] == "set_animation"]
+    clips = {
+        a["path"]: {t["name"]: t for t in a["clip"]["tracks"]}
+        for c in anims
+        for a in c["animations"]
+        if a["path"].startswith(prefix)
+    }
+    return scene, clips
+
+
+def test_animation_shows_each_frames_body_contacts(tmp_path: Path) -> None:
+    """Along the meeting path the fingertips' sphere is visible exactly in the frames where the
+    pair touches (those the path's body events say), at that frame's contact point; it is
+    hidden elsewhere, and hidden in the static scene (the first frame does not touch)."""
+    grasp, tr = _meeting("contact")
+    assert grasp.bodies is not None
+    labels = [p.label for p in grasp.bodies.pairs]
+    ((begins, _, pair),) = [e for e in tr.body_events if e[1] == "begins"]
+    ((ends, _, same),) = [e for e in tr.body_events if e[1] == "ends"]
+    assert same == pair and 0 < begins < ends < len(tr.q)
+    touching = [begins <= k < ends for k in range(len(tr.q))]
+    points = [mv.body_contact_points(grasp, q) for q in tr.q]
+    assert [bool(p) for p in points] == touching  # the view's contacts are the solver's
+    out = tmp_path / "meeting.html"
+    mv.write_static_html(grasp, tr.q, out)
+    scene, clips = _body_contact_commands(out.read_text(encoding="utf-8"))
+    path = f"/meshcat/{mv.BODY_CONTACT_NODE}/{labels.index(pair)}"
+    assert [c["path"] for c in scene if c["type"] == "set_object"] == [path]  # one sphere
+    props = {c["property"]: c["value"] for c in scene if c["type"] == "set_property"}
+    assert props == {"visible": False}
+    tracks = clips[path]
+    visible = tracks[".visible"]
+    assert visible["type"] == "boolean"
+    assert [k["time"] for k in visible["keys"]] == list(range(len(tr.q)))
+    assert [k["value"] for k in visible["keys"]] == touching
+    position = [np.array(k["value"]) for k in tracks[".position"]["keys"]]
+    assert len(position) == len(tr.q)
+    for k, found in enumerate(points):
+        if found:
+            ((label, point),) = found
+            assert label == pair
+            np.testing.assert_allclose(position[k], point, atol=1e-9)
+        else:  # hidden where it was last (or will first be) seen: it does not glide
+            seen = points[begins if k < begins else ends - 1]
+            np.testing.assert_allclose(position[k], seen[0][1], atol=1e-9)
+
+
+def test_long_animation_keeps_one_sphere_per_pair(tmp_path: Path) -> None:
+    """300 frames going through the meeting twenty times: still one sphere, 300 keyframes."""
+    grasp, tr = _meeting("contact")
+    qs = np.tile(tr.q, (20, 1))
+    out = tmp_path / "long.html"
+    mv.write_static_html(grasp, qs, out, max_frames=None)
+    scene, clips = _body_contact_commands(out.read_text(encoding="utf-8"))
+    assert len([c for c in scene if c["type"] == "set_object"]) == 1
+    ((track),) = [t[".visible"] for t in clips.values()]
+    shown = [k["value"] for k in track["keys"]]
+    assert len(shown) == qs.shape[0] and sum(shown) == 20 * sum(
+        bool(mv.body_contact_points(grasp, q)) for q in tr.q
+    )
+
+
+def test_bodies_ignore_draws_no_body_contact(tmp_path: Path) -> None:
+    """The same path with ``bodies="ignore"``: the fingertips pass through each other and the
+    page has no body-contact sphere nor track."""
+    grasp, tr = _meeting("ignore")
+    assert grasp.bodies is None and len(tr.q) > 5
+    out = tmp_path / "ignored.html"
+    mv.write_static_html(grasp, tr.q, out)
+    scene, clips = _body_contact_commands(out.read_text(encoding="utf-8"))
+    assert scene == [] and clips == {}
+
+
+@pytest.fixture(scope="module")
+def contact_map() -> tuple[underact.Grasp, ReachableMap]:
+    hand = underact.load_hand("ihy-pinch")
+    grasp = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), bodies="contact")
+    root = initial_grasp(grasp, squeeze=0.0013).equilibrium
+    m = map_manifold(grasp, root, step=0.001, alpha_range=(-0.003, 0.003), max_nodes=80)
+    held = m.stable & (m.held_bodies > 0)
+    assert held.any() and (m.stable & ~held).any()
+    return grasp, m
+
+
+def test_map_view_rings_the_nodes_that_hold_a_body_contact(
+    contact_map: tuple[underact.Grasp, ReachableMap],
+    small_map: tuple[underact.Grasp, ReachableMap],
+    tmp_path: Path,
+) -> None:
+    """The map's nodes whose equilibrium holds a body contact (as the map figure circles them)
+    get a larger magenta point just under their coloured one; the frames of those nodes show
+    their body contact; a map with ``bodies="ignore"`` has no such points."""
+    grasp, m = contact_map
+    held = m.stable & (m.held_bodies > 0)
+    for k in np.flatnonzero(held):
+        assert mv.body_contact_points(grasp, m.q[k])  # what the map holds, the view draws
+    out = tmp_path / "contact_map.html"
+    mv.write_static_html(grasp, mv.map_configurations(m), out, reachable=m)
+    cmds = _commands(out.read_text(encoding="utf-8"))
+    by_path = {c["path"]: c for c in cmds if c["type"] == "set_object"}
+    ring = by_path[f"/meshcat/{mv.MAP_BODY_CONTACT_NODE}"]["object"]["geometries"][0]
+    points = by_path[f"/meshcat/{mv.MAP_NODE}/points"]["object"]["geometries"][0]
+    pos = np.frombuffer(ring["data"]["attributes"]["position"]["array"].data, np.float32)
+    every = np.frombuffer(points["data"]["attributes"]["position"]["array"].data, np.float32)
+    pos, every = pos.reshape(-1, 3), every.reshape(-1, 3)
+    assert pos.shape[0] == int(held.sum())
+    np.testing.assert_allclose(pos[:, :2], m.object_pose()[held][:, :2], atol=1e-7)
+    on_top = every[np.flatnonzero(held[m.stable])]
+    np.testing.assert_allclose(pos[:, :2], on_top[:, :2], atol=1e-7)
+    assert np.all(pos[:, 2] < on_top[:, 2])  # under them, seen from above
+    colors = np.frombuffer(ring["data"]["attributes"]["color"]["array"].data, np.float32)
+    np.testing.assert_allclose(colors.reshape(-1, 3), [[0xD0 / 255, 0.0, 0xD0 / 255]] * len(pos))
+    _, clips = _body_contact_commands(out.read_text(encoding="utf-8"))
+    assert clips  # the animation through the map's nodes shows their body contacts
+    grasp_i, m_i = small_map
+    plain = tmp_path / "plain.html"
+    mv.write_static_html(grasp_i, m_i.q[:1], plain, reachable=m_i)
+    paths = {c.get("path", "") for c in _commands(plain.read_text(encoding="utf-8"))}
+    assert f"/meshcat/{mv.MAP_NODE}/points" in paths
+    assert f"/meshcat/{mv.MAP_BODY_CONTACT_NODE}" not in paths
 
 
 # ------------------------------------------------------------------------------ lifetime

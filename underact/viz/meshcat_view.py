@@ -9,10 +9,15 @@ through Pinocchio's :class:`~pinocchio.visualize.MeshcatVisualizer`:
   (``underact_object``), so the same kinematics place it: a cylinder whose axis is the object
   frame's z (the palm normal for a planar hand) or a sphere, in :data:`OBJECT_COLOR`, with a
   dark radial bar that shows its rotation;
+* the body contacts of every configuration shown (:func:`body_contact_points`): one magenta
+  sphere per body pair that touches in any frame, at the midpoint of hpp-fcl's witness points,
+  shown in the frames where the pair touches and hidden in the others;
 * optionally the object positions of a :class:`~underact.manifold.ReachableMap`'s stable
   nodes, as a point cloud coloured by the friction cost ``f`` (blue = lowest, red = highest;
-  :func:`friction_colors`), joined by the map's grid edges;
-* an animation with one frame per configuration (at most ``max_frames``).
+  :func:`friction_colors`), joined by the map's grid edges; the nodes whose equilibrium holds
+  a body contact (``ReachableMap.held_bodies``) are ringed in magenta, as in the map figure;
+* an animation with one frame per configuration (at most ``max_frames``): the geometries'
+  placements, and the body-contact spheres' positions and ``visible`` property.
 
 Everything is in SI units (metres, radians), in the palm (world) frame. The scene is shifted so
 that the grasp's centre is at the viewer's origin, around which meshcat's camera orbits; a
@@ -77,13 +82,18 @@ CAMERA_ZOOM = 3.0
 #: Scene-tree paths (relative to meshcat's root).
 ROOT = "underact"
 HAND_NODE = f"{ROOT}/hand"
-#: Where the body contacts of the displayed configuration are drawn (one sphere each).
+#: Where the body contacts are drawn: one sphere per body pair touching in some frame, at
+#: ``{BODY_CONTACT_NODE}/{k}`` for the pair ``grasp.bodies.pairs[k]``.
 BODY_CONTACT_NODE = f"{ROOT}/body_contacts"
 #: Colour of a body-contact marker (magenta, as the map figure's circles).
 BODY_CONTACT_COLOR = 0xD000D0
 #: Largest gap [m] drawn as a body contact (a held pair's gap is zero to the solver's tolerance).
 BODY_CONTACT_GAP = 1e-6
 MAP_NODE = f"{ROOT}/reachable"
+#: The map's stable nodes that hold a body contact: magenta points under the coloured ones.
+MAP_BODY_CONTACT_NODE = f"{MAP_NODE}/body_contacts"
+#: Width of a held node's magenta point, relative to the map's points (the ring around them).
+MAP_BODY_CONTACT_SCALE = 1.8
 OBJECT_GEOMETRY = "underact_object"
 MARKER_GEOMETRY = "underact_object_marker"
 
@@ -297,6 +307,8 @@ class _Scene:
         center: Centre of everything shown, over all frames [m, palm frame].
         half: Half-extents of that box [m].
         spatial: Whether the hand is spatial.
+        contacts: The body contacts of every animation frame: body-pair index → contact
+            point [m, palm frame] (:func:`body_contact_points`).
     """
 
     visual: Any
@@ -304,6 +316,7 @@ class _Scene:
     center: FloatArray
     half: FloatArray
     spatial: bool
+    contacts: list[dict[int, FloatArray]]
 
 
 def _prepare_scene(
@@ -319,13 +332,14 @@ def _prepare_scene(
     opacity = 0.55 if (spatial and reachable is not None) else 1.0
     _add_object_geometry(visual, grasp, opacity)
     data, gdata = model.createData(), visual.createData()
-    placements = []
+    placements, contacts = [], []
     for k in _subsample(np.arange(qs.shape[0]), max_frames):
         pin.forwardKinematics(model, data, grasp.to_pinocchio(qs[k]))
         pin.updateGeometryPlacements(model, data, visual, gdata)
         placements.append([gdata.oMg[i].homogeneous.copy() for i in range(visual.ngeoms)])
+        contacts.append(_touching(grasp, qs[k]))
     center, half = _bounds(visual, placements)
-    return _Scene(visual, placements, center, half, spatial)
+    return _Scene(visual, placements, center, half, spatial, contacts)
 
 
 def _populate_scene(
@@ -357,11 +371,11 @@ def _populate_scene(
     _set_camera(vis, scene.half, scene.spatial)
     viz.loadViewerModel(rootNodeName=HAND_NODE)
     viz.display(grasp.to_pinocchio(view.qs[0]))
-    _add_body_contacts(vis, grasp, view.qs[0])
+    markers = _add_body_contacts(vis, grasp, scene.contacts)
     if view.reachable is not None:
         view.friction_range = _add_reachable(vis, view.reachable, grasp, point_size)
     if len(scene.placements) > 1:
-        _add_animation(vis, viz, scene.visual, scene.placements, fps)
+        _add_animation(vis, viz, scene, markers, fps)
 
 
 def body_contact_points(grasp: Grasp, q: ArrayLike) -> list[tuple[str, FloatArray]]:
@@ -371,24 +385,62 @@ def body_contact_points(grasp: Grasp, q: ArrayLike) -> list[tuple[str, FloatArra
     bodies = grasp.bodies
     if bodies is None:
         return []
+    return [(bodies.pairs[k].label, p) for k, p in _touching(grasp, q).items()]
+
+
+def _touching(grasp: Grasp, q: ArrayLike) -> dict[int, FloatArray]:
+    """Index (in ``grasp.bodies.pairs``) → contact point [m, palm frame] of every body pair
+    touching at ``q``, in pair order (see :func:`body_contact_points`)."""
+    bodies = grasp.bodies
+    if bodies is None:
+        return {}
     d = bodies.distances(grasp.to_pinocchio(np.asarray(q, dtype=float)))
-    return [
-        (bodies.pairs[k].label, 0.5 * (d.point_a[k] + d.point_b[k]))
+    return {
+        k: 0.5 * (d.point_a[k] + d.point_b[k])
         for k in np.flatnonzero(d.gap <= BODY_CONTACT_GAP).tolist()
-    ]
+    }
 
 
-def _add_body_contacts(vis: Any, grasp: Grasp, q: FloatArray) -> None:
-    """A magenta sphere at every body contact of the displayed configuration ``q``."""
+def _contact_track(contacts: list[dict[int, FloatArray]], pair: int) -> list[FloatArray]:
+    """Where the marker of body pair ``pair`` sits in every frame [m, palm frame]: its contact
+    point where it touches, else the last one before (the first one after, before the first
+    touch) — a hidden marker stays put instead of gliding between two contacts."""
+    points: list[FloatArray | None] = [c.get(pair) for c in contacts]
+    first = next(p for p in points if p is not None)
+    out, last = [], first
+    for p in points:
+        last = p if p is not None else last
+        out.append(last)
+    return out
+
+
+def _add_body_contacts(
+    vis: Any, grasp: Grasp, contacts: list[dict[int, FloatArray]]
+) -> dict[int, str]:
+    """A magenta sphere for every body pair that touches in some frame of ``contacts``, placed
+    and shown as in the first frame (hidden where the pair does not touch there); returns
+    pair index → the sphere's scene path, for the animation."""
     import meshcat.geometry as mg
 
-    radius = float(np.clip(0.08 * grasp.obj.radius, 5e-4, 2e-3))
-    for i, (_, point) in enumerate(body_contact_points(grasp, q)):
-        node = vis[f"{BODY_CONTACT_NODE}/{i}"]
-        node.set_object(mg.Sphere(radius), mg.MeshLambertMaterial(color=BODY_CONTACT_COLOR))
+    radius = float(np.clip(0.12 * grasp.obj.radius, 5e-4, 2e-3))
+    pairs = sorted({k for frame in contacts for k in frame})
+    # A contact point lies on the bodies' surfaces, mostly hidden inside them (a planar hand's
+    # lie on its mid-plane): drawn over everything, after the opaque geometry (three.js draws
+    # transparent materials last) and without a depth test.
+    material = mg.MeshLambertMaterial(
+        color=BODY_CONTACT_COLOR, transparent=True, opacity=1.0, depthTest=False
+    )
+    markers = {}
+    for k in pairs:
+        path = f"{BODY_CONTACT_NODE}/{k}"
+        node = vis[path]
+        node.set_object(mg.Sphere(radius), material)
         placement = np.eye(4)
-        placement[:3, 3] = point
+        placement[:3, 3] = _contact_track(contacts, k)[0]
         node.set_transform(placement)
+        node.set_property("visible", k in contacts[0])
+        markers[k] = path
+    return markers
 
 
 def _add_object_geometry(visual: Any, grasp: Grasp, opacity: float) -> None:
@@ -447,6 +499,14 @@ def _bounds(visual: Any, placements: list[list[FloatArray]]) -> tuple[FloatArray
     return 0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 1e-3)
 
 
+def _camera_direction(spatial: bool) -> FloatArray:
+    """Unit vector from the scene centre towards the default camera (palm frame)."""
+    if not spatial:
+        return np.array([0.0, 0.0, 1.0])
+    direction = np.array([1.0, -1.3, 0.8])
+    return direction / np.linalg.norm(direction)
+
+
 def _set_camera(vis: Any, half: FloatArray, spatial: bool) -> None:
     """Point meshcat's default camera at the origin (the scene centre), far enough to see the
     box of half-extents ``half`` [m]; from above (down the palm z) for a planar hand.
@@ -461,8 +521,7 @@ def _set_camera(vis: Any, half: FloatArray, spatial: bool) -> None:
     if spatial:
         radius = float(np.linalg.norm(half))
         d = 1.1 * radius / np.sin(np.arctan(tan_half))
-        direction = np.array([1.0, -1.3, 0.8])
-        offset = d * direction / np.linalg.norm(direction)
+        offset = d * _camera_direction(spatial)
     else:
         d = 1.08 * max(half[1], half[0] / aspect) / tan_half + half[2]
         offset = np.array([0.0, -1e-3 * d, d])
@@ -506,6 +565,19 @@ def _add_reachable(
             size=float(size),
         )
     )
+    held = stable & (reachable.held_bodies > 0)
+    if held.any():
+        # Larger magenta points just behind the coloured ones (seen from the default camera):
+        # a magenta ring around each node that holds a body contact, as in the map figure.
+        behind = _camera_direction(grasp.hand.motion != "planar") * -2e-4
+        magenta = np.array([((BODY_CONTACT_COLOR >> s) & 0xFF) / 255.0 for s in (16, 8, 0)])
+        vis[MAP_BODY_CONTACT_NODE].set_object(
+            mg.PointCloud(
+                position=(pos[held] + behind).T.astype(np.float32),
+                color=np.tile(magenta, (int(held.sum()), 1)).T.astype(np.float32),
+                size=float(MAP_BODY_CONTACT_SCALE * size),
+            )
+        )
     edges = reachable.edges()
     if edges.size:
         seg = pos[edges.reshape(-1)] - np.array([0.0, 0.0, 2e-4])
@@ -519,12 +591,15 @@ def _add_reachable(
 
 
 def _add_animation(
-    vis: Any, viz: Any, visual: Any, placements: list[list[FloatArray]], fps: float | None
+    vis: Any, viz: Any, scene: _Scene, markers: dict[int, str], fps: float | None
 ) -> None:
-    """One keyframe per configuration for every geometry that moves (not on the universe)."""
+    """One keyframe per configuration for every geometry that moves (not on the universe), and
+    for every body-contact sphere of ``markers`` (pair index → scene path): its position and
+    its ``visible`` property (a three.js boolean track, switching at the frame)."""
     import pinocchio as pin
     from meshcat.animation import Animation
 
+    visual, placements, contacts = scene.visual, scene.placements, scene.contacts
     n = len(placements)
     rate = float(fps) if fps is not None else float(np.clip(n / 6.0, 2.0, 30.0))
     if not rate > 0:
@@ -535,12 +610,18 @@ def _add_animation(
         for i, go in enumerate(visual.geometryObjects)
         if go.parentJoint != 0
     ]
+    tracks = {pair: _contact_track(contacts, pair) for pair in markers}
     for k, frame in enumerate(placements):
         at = anim.at_frame(vis, k)
         for i, name, scale in moving:
             T = frame[i].copy()
             T[:3, :3] = T[:3, :3] * scale  # meshcat scales as Pinocchio's visualizer does
             at[name].set_transform(T)
+        for pair, path in markers.items():
+            T = np.eye(4)
+            T[:3, 3] = tracks[pair][k]
+            at[path].set_transform(T)
+            at[path].set_property("visible", "boolean", pair in contacts[k])
     vis.set_animation(anim, play=True, repetitions=1)
 
 
