@@ -11,7 +11,8 @@ through Pinocchio's :class:`~pinocchio.visualize.MeshcatVisualizer`:
   dark radial bar that shows its rotation;
 * the body contacts of every configuration shown (:func:`body_contact_points`): one magenta
   sphere per body pair that touches in any frame, at the midpoint of hpp-fcl's witness points,
-  shown in the frames where the pair touches and hidden in the others;
+  drawn over the hand's geometry (no depth test: a contact point lies inside the bodies' outline
+  seen from the camera), shown in the frames where the pair touches and hidden in the others;
 * optionally the object positions of a :class:`~underact.manifold.ReachableMap`'s stable
   nodes, as a point cloud coloured by the friction cost ``f`` (blue = lowest, red = highest;
   :func:`friction_colors`), joined by the map's grid edges; the nodes whose equilibrium holds
