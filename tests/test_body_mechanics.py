@@ -1,6 +1,7 @@
 r"""Body contacts against mechanics worked out by hand (issue 11): a two-link finger pressed
 onto a flat palm against its closed form, and an object pushed onto a proximal link, whose
-force balance is summed here from the pad forces, the body force and the push.
+force balance is summed here from the pad forces, the body force and the push, and whose
+sensitivity with the body contact held is checked against re-solving.
 
 Both hands are written here as URDF text from the constants below (the geometry the hand
 calculations use is the geometry underact reads), in planar hands whose links turn about z.
@@ -18,6 +19,7 @@ from scipy.optimize import brentq
 
 import underact
 from underact.analysis.judge import judge
+from underact.bodies import START_GAP
 from underact.equilibrium import build_equilibrium, solve_equilibrium
 from underact.grasping import free_hand_equilibrium
 
@@ -183,15 +185,19 @@ def test_a_finger_pressed_on_the_palm_matches_its_closed_form(finger: Any) -> No
 
 
 def test_a_finger_let_go_lifts_off_the_palm(finger: Any) -> None:
-    """Loosening the tendon from the pressed finger: the pair held at the start pulls, leaves,
-    and the finger is the free finger in the air (no pair held, no force)."""
+    """Loosening the tendon from the pressed finger: the solve starts with the pair held (it
+    touches at the guess), whose force would pull (the closed form held on the palm at the
+    looser tendon: ``f < 0``), so it leaves and the finger is the free finger in the air (no
+    pair held, no force)."""
     grasp, _ = finger
     pressed = free_hand_equilibrium(
         grasp,
         np.array([PRESSED]),
         free_hand_equilibrium(grasp, np.array([OPEN]), grasp.initial_guess()).q,
     )
-    assert pressed.problem.bodies
+    (pair,) = pressed.problem.bodies
+    assert grasp.bodies.gaps(grasp.to_pinocchio(pressed.q))[pair] <= START_GAP
+    assert _pressed_finger(OPEN)[2] < -0.1
     eq = free_hand_equilibrium(grasp, np.array([OPEN]), pressed.q)
     theta, tension = _free_finger(OPEN)
     assert eq.converged and eq.problem.bodies == () and eq.body_forces.size == 0
@@ -405,3 +411,31 @@ def test_without_body_contacts_the_pushed_object_passes_into_the_link(cradle: An
     rest_on = eq.problem.bodies[0]
     hpp = grasp.bodies.gaps(grasp.to_pinocchio(ignored.q))[rest_on]
     np.testing.assert_allclose(hpp, inside, atol=1e-8)
+
+
+def test_the_sensitivity_with_the_object_on_the_link_matches_re_solving(cradle: Any) -> None:
+    """``∂q/∂w`` and ``∂q/∂α`` of system (10) with the body pair's row held, against central
+    differences of re-solved equilibria (the pair stays held on both sides)."""
+    from underact.analysis.sensitivity import analyse_sensitivity
+
+    (grasp, initial, eq), _ = cradle
+    sens = analyse_sensitivity(eq)
+
+    def moved(alpha: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        problem = build_equilibrium(grasp, alpha, guess=eq.q, wrench=wrench)
+        result = solve_equilibrium(problem)
+        assert result.converged and result.problem.bodies == eq.problem.bodies
+        return result.q
+
+    h = 1e-5  # [N, N·m]
+    by_wrench = np.zeros_like(sens.dq_dwrench)
+    for j in range(3):
+        step = np.zeros(3)
+        step[j] = h
+        plus, minus = moved(initial.alpha, PUSH + step), moved(initial.alpha, PUSH - step)
+        by_wrench[:, j] = grasp.difference(minus, plus) / (2 * h)
+    np.testing.assert_allclose(sens.dq_dwrench, by_wrench, atol=1e-6 * np.abs(by_wrench).max())
+    h = 1e-7  # [m]
+    plus, minus = moved(initial.alpha + h, PUSH), moved(initial.alpha - h, PUSH)
+    by_alpha = grasp.difference(minus, plus) / (2 * h)
+    np.testing.assert_allclose(sens.dq_dalpha[:, 0], by_alpha, atol=1e-6 * np.abs(by_alpha).max())
