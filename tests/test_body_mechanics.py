@@ -181,7 +181,7 @@ def test_a_finger_pressed_on_the_palm_matches_its_closed_form(finger: Any) -> No
     depth = _palm_gap(free_theta)
     assert depth < -0.01
     hpp = grasp.bodies.gaps(grasp.to_pinocchio(through.q))[pair]
-    np.testing.assert_allclose(hpp, depth, rtol=1e-6)
+    np.testing.assert_allclose(hpp, depth, rtol=0, atol=1e-9)  # hpp-fcl's EPA agrees
 
 
 def test_a_finger_let_go_lifts_off_the_palm(finger: Any) -> None:
@@ -203,7 +203,7 @@ def test_a_finger_let_go_lifts_off_the_palm(finger: Any) -> None:
     assert eq.converged and eq.problem.bodies == () and eq.body_forces.size == 0
     np.testing.assert_allclose(eq.q[:2], theta, rtol=1e-10)
     np.testing.assert_allclose(eq.mu[0], tension, rtol=1e-10)
-    np.testing.assert_allclose(eq.clearance, _palm_gap(theta), rtol=1e-6)
+    np.testing.assert_allclose(eq.clearance, _palm_gap(theta), rtol=0, atol=1e-9)
     assert eq.clearance > 2e-3
 
 
@@ -410,7 +410,7 @@ def test_without_body_contacts_the_pushed_object_passes_into_the_link(cradle: An
     assert inside < -5e-4
     rest_on = eq.problem.bodies[0]
     hpp = grasp.bodies.gaps(grasp.to_pinocchio(ignored.q))[rest_on]
-    np.testing.assert_allclose(hpp, inside, atol=1e-8)
+    np.testing.assert_allclose(hpp, inside, rtol=0, atol=2e-8)  # EPA on a curved shape: ~3 nm
 
 
 def test_the_sensitivity_with_the_object_on_the_link_matches_re_solving(cradle: Any) -> None:
