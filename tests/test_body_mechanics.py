@@ -207,12 +207,10 @@ def test_a_finger_let_go_lifts_off_the_palm(finger: Any) -> None:
     assert eq.clearance > 2e-3
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the active set re-solves from the first guess with the pair's row held; from the "
-    "finger's rest pose that row's linearisation cannot be met with the tendon's (QP infeasible)",
-)
 def test_the_pressed_finger_is_found_in_one_solve_from_rest(finger: Any) -> None:
+    """From the rest pose, the free closing passes through the palm; the pair joins and the
+    problem is solved again from where the tip first touches on the way (from the first guess,
+    the held row's linearisation could not be met with the tendon's inside the joint limits)."""
     grasp, _ = finger
     eq = free_hand_equilibrium(grasp, np.array([PRESSED]), grasp.initial_guess())
     theta, _, force = _pressed_finger(PRESSED)

@@ -681,9 +681,14 @@ class BodyContacts:
         gap, pa, pb, normal = out
         if not (np.isfinite(gap) and np.all(np.isfinite(normal))):
             return False
+        if gap > 0.0:  # GJK's witnesses of shapes apart are on them
+            return True
         for point, g in zip((pa, pb), self._ends[k], strict=True):
             centre = self._geometry_data.oMg[g].translation
-            if not float(np.linalg.norm(np.asarray(point) - centre)) <= self._reach[g]:
+            offset = np.asarray(point) - centre
+            if not float(np.abs(offset).max()) <= self._reach[g]:  # (no square of 10³⁰⁸)
+                return False
+            if not float(np.linalg.norm(offset)) <= self._reach[g]:
                 return False
         return True
 

@@ -21,7 +21,7 @@ import itertools
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -495,6 +495,7 @@ def map_manifold(
     # (q, ∂q/∂α) of the stable nodes of the level before the frontier, for the predictor
     previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
     complete = True  # until a node the search would visit is left out for max_nodes
+    held_at = {0: root.problem.bodies}  # the body pairs each frontier node holds
     while frontier:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
@@ -530,6 +531,11 @@ def map_manifold(
             )
             for nb, guess in zip(cells, guesses, strict=True)
         ]
+        if grasp.bodies is not None:  # the parent's body contacts held from the start
+            problems = [
+                replace(p, bodies=held_at[k]) if held_at[k] else p
+                for p, k in zip(problems, parents, strict=True)
+            ]
         if observe is not None:
             observe(problems)
         nodes = judge_batch(solve_equilibria(problems), max_friction=max_friction)
@@ -539,6 +545,7 @@ def map_manifold(
             index = table.add(nb, k, node)
             if node.reason == "":
                 frontier.append((nb, index, node.equilibrium.q, node.dq_dalpha))
+                held_at[index] = node.equilibrium.problem.bodies
         if progress is not None:
             progress(len(table), len(frontier))
     seconds = time.perf_counter() - started

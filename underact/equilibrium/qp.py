@@ -234,6 +234,13 @@ def proxsuite_step(
     from proxsuite import proxqp
 
     n, m = W.shape[0], J.shape[0]
+    unmet = _range_gap(J, c)
+    if unmet > _FEASIBLE_GAP:  # J d = −τc has no solution for any τ > 0: no QP to solve
+        failure = (
+            "QP step not solved (infeasible: the linearised constraints are dependent and "
+            f"contradict each other, least violation {unmet:.3g} without limits)"
+        )
+        return _Single(False, np.zeros(n), np.zeros(m), np.zeros(n), 1.0, failure, True)
     res, tau = _solve_qp(W, g, J, c, lo, hi, s)
     if res.info.status != proxqp.PROXQP_SOLVED:
         gap = _box_infeasibility(J, c, lo, hi)
@@ -272,6 +279,16 @@ def proxsuite_step(
     y_qp = np.asarray(res.y, dtype=np.float64)
     z_qp = np.asarray(res.z, dtype=np.float64)
     return _Single(True, x, y_qp, z_qp, tau)
+
+
+def _range_gap(J: FloatArray, c: FloatArray) -> float:
+    """``min_d |J d + c|`` without bounds, relative to ``1 + |c|``: above zero only where ``J``
+    is rank deficient and ``c`` leaves its range (then every correction ``τ > 0`` of
+    :func:`_solve_qp` is infeasible too)."""
+    if not J.shape[0]:
+        return 0.0
+    d = np.linalg.lstsq(J, -c, rcond=None)[0]
+    return float(np.linalg.norm(J @ d + c)) / (1.0 + float(np.linalg.norm(c)))
 
 
 def _box_infeasibility(J: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray) -> float:

@@ -7,15 +7,15 @@ contact are equality rows ``g_k(q) = 0`` of the problem (:attr:`EquilibriumProbl
 so that every SQP step, its KKT system, ``S`` and the stability judgement see them; which pairs
 are held is settled here, the outer loop of an active-set method:
 
-1. start with the pairs that touch at the first guess (``−``:data:`GUESS_DEPTH` ``≤ g ≤``
-   :data:`~underact.bodies.START_GAP`; a map node's guess is its parent's equilibrium moved by
-   the predictor, so a contact carries over; a pair deeper through at the guess is no contact
-   carried over but a guess that does not meet the constraints, such as a linkage's guess with
-   its loops open, and is left to step 2);
+1. start with the pairs the problem holds (a map node: its parent's) and those that touch at
+   the first guess (``−``:data:`GUESS_DEPTH` ``≤ g ≤`` :data:`~underact.bodies.START_GAP`; a
+   pair deeper through at the guess is no contact carried over but a guess that does not meet
+   the constraints, such as a linkage's guess with its loops open, and is left to step 2), one
+   per two bodies (:attr:`~underact.bodies.BodyContacts.groups`);
 2. solve; the pairs that now penetrate (``g <`` −:data:`~underact.bodies.ADD_GAP`, hpp-fcl's
    distance at the solution) join — of several, those that meet first on the straight path
-   from the first guess to the solution — and the problem is solved again from its first
-   guess;
+   from the first guess to the solution — and the problem is solved again from where they
+   first touch on that path;
 3. else, if a pair held pulls (``f <`` −:data:`~underact.bodies.DROP_FORCE`), the one pulling
    hardest leaves and the problem is solved again from the solution;
 4. until neither happens, an active set repeats, or :data:`MAX_ROUNDS` rounds.
@@ -61,12 +61,12 @@ def solve_unilateral(
         if bodies is None:
             plain.append(i)
             continue
-        if not p.bodies:
-            gaps = _gaps(p, p.guess)
-            near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
-            start = _one_per_group(bodies, near, gaps)
-            if start:
-                current[i] = replace(p, bodies=start)
+        gaps = _gaps(p, p.guess)
+        near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
+        given = {bodies.groups[k] for k in p.bodies}
+        start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
+        if start:
+            current[i] = replace(p, bodies=tuple(sorted({*p.bodies, *start})))
         tried[i].add(_key(bodies, current[i].bodies))
         pending.append(i)
     if plain:
@@ -99,8 +99,7 @@ def solve_unilateral(
                 if bodies.groups[j] not in held_groups
             ]
             if entering:
-                guess = problems[i].guess
-                entering = _first_to_touch(p, guess, r.q, entering)
+                entering, guess = _first_to_touch(p, problems[i].guess, r.q, entering)
                 entering = list(_one_per_group(bodies, entering, gaps))
                 new = tuple(sorted(held | set(entering)))
             else:
@@ -139,13 +138,11 @@ def _key(bodies: BodyContacts, held: tuple[int, ...]) -> tuple[int, ...]:
 
 def _first_to_touch(
     problem: EquilibriumProblem, start: np.ndarray, end: np.ndarray, entering: list[int]
-) -> list[int]:
+) -> tuple[list[int], np.ndarray]:
     """Of the pairs that penetrate at ``end``, those that meet first on the straight path
     ``start ⊕ t (end ⊖ start)`` (bisection on ``t`` to 2⁻¹², then the pairs within 1 µm of the
     least gap there): where fingers pass through each other deeply, the pairs they would have
-    touched first."""
-    if len(entering) == 1:
-        return entering
+    touched first; and the configuration where they touch, the next solve's first guess."""
     g = problem.grasp
     step = g.difference(start, end)
 
@@ -154,7 +151,7 @@ def _first_to_touch(
 
     at = gaps(0.0)
     if np.any(at < 0.0):  # already through at the start
-        return [k for k, gap in zip(entering, at.tolist(), strict=True) if gap < 0.0]
+        return [k for k, gap in zip(entering, at.tolist(), strict=True) if gap < 0.0], start
     lo, hi = 0.0, 1.0
     for _ in range(12):
         mid = 0.5 * (lo + hi)
@@ -163,7 +160,8 @@ def _first_to_touch(
         else:
             lo = mid
     at = gaps(hi)
-    return [k for k, gap in zip(entering, at.tolist(), strict=True) if gap <= at.min() + 1e-6]
+    first = [k for k, gap in zip(entering, at.tolist(), strict=True) if gap <= at.min() + 1e-6]
+    return first, g.integrate(start, lo * step)
 
 
 def _gaps(problem: EquilibriumProblem, q: np.ndarray) -> np.ndarray:
