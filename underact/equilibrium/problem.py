@@ -25,6 +25,14 @@ from underact.grasp import Grasp
 from underact.kinematics import KinematicState
 
 FloatArray = NDArray[np.float64]
+#: Body pairs held other than a problem's own: one tuple for every row, or one per row of a
+#: batch state (``None``: the problem's :attr:`~EquilibriumProblem.bodies`).
+Held = tuple[int, ...] | Sequence[tuple[int, ...]] | None
+
+
+def _memo_key(held: tuple[int, ...] | Sequence[tuple[int, ...]]) -> tuple[Any, ...]:
+    """The state-memo key of the body rows of ``held``."""
+    return ("underact.bodies", held if isinstance(held, tuple) else tuple(held))
 
 
 @dataclass(frozen=True)
@@ -134,13 +142,14 @@ class EquilibriumProblem:
         return hess
 
     def constraints(
-        self, state: KinematicState, alpha: FloatArray | None = None
+        self, state: KinematicState, alpha: FloatArray | None = None, held: Held = None
     ) -> tuple[FloatArray, FloatArray]:
         """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]`` (``alpha``: other inputs than
-        the problem's, e.g. one row per configuration of a batch)."""
-        return self.constraint_residual(state, alpha), self.constraint_jacobian(state)
+        the problem's, e.g. one row per configuration of a batch; ``held``: other body pairs
+        held than :attr:`bodies`, as many, one tuple per row of a batch state)."""
+        return self.constraint_residual(state, alpha, held), self.constraint_jacobian(state, held)
 
-    def constraint_jacobian(self, state: KinematicState) -> FloatArray:
+    def constraint_jacobian(self, state: KinematicState, held: Held = None) -> FloatArray:
         """``[Ω; A]`` alone (without contacts: the closure rows of ``Ω`` and ``A``)."""
         g = self.grasp
         if self.use_contacts:
@@ -150,11 +159,11 @@ class EquilibriumProblem:
         else:
             jac = np.concatenate([g.closure_jacobian(state), g.actuation_jacobian(state)], axis=-2)
         if self.bodies:
-            jac = np.concatenate([jac, self._body_rows(state)[1]], axis=-2)
+            jac = np.concatenate([jac, self._body_rows(state, held)[1]], axis=-2)
         return jac
 
     def constraint_residual(
-        self, state: KinematicState, alpha: FloatArray | None = None
+        self, state: KinematicState, alpha: FloatArray | None = None, held: Held = None
     ) -> FloatArray:
         """Residual ``[ω; a − α]`` alone (no Jacobian: for the line search)."""
         g = self.grasp
@@ -164,26 +173,35 @@ class EquilibriumProblem:
         elif g.n_closure_rows:
             lengths = np.concatenate([g.closure_residual(state), lengths], axis=-1)
         if self.bodies:
-            lengths = np.concatenate([lengths, self._body_gaps(state)], axis=-1)
+            lengths = np.concatenate([lengths, self._body_gaps(state, held)], axis=-1)
         return lengths
 
-    def _body_gaps(self, state: KinematicState) -> FloatArray:
+    def _held(self, held: Held, rows: int) -> list[tuple[int, ...]]:
+        """The pairs held in each of ``rows`` configurations."""
+        if held is None or isinstance(held, tuple):
+            return [self.bodies if held is None else held] * rows
+        return list(held)
+
+    def _body_gaps(self, state: KinematicState, held: Held = None) -> FloatArray:
         """The gaps ``(…, k)`` of the body pairs held: from the rows where they were evaluated
         at this state, else alone (the line search needs no derivatives)."""
-        memo: Any = state.memo.get(("underact.bodies", self.bodies))
+        memo: Any = state.memo.get(_memo_key(self.bodies if held is None else held))
         if memo is not None:
             return np.asarray(memo[0])
         bodies = self.grasp.bodies
         assert bodies is not None
         q_pin = np.asarray(state.q_pin)
         if q_pin.ndim == 1:
-            return bodies.gap_values(q_pin, self.bodies)
-        return np.array([bodies.gap_values(row, self.bodies) for row in q_pin])
+            return bodies.gap_values(q_pin, self._held(held, 1)[0])
+        pairs = self._held(held, len(q_pin))
+        return np.array([bodies.gap_values(row, h) for row, h in zip(q_pin, pairs, strict=True)])
 
-    def _body_rows(self, state: KinematicState) -> tuple[FloatArray, FloatArray, list[Any]]:
+    def _body_rows(
+        self, state: KinematicState, held: Held = None
+    ) -> tuple[FloatArray, FloatArray, list[Any]]:
         """Gaps ``(…, k)`` and Jacobians ``(…, k, nv)`` of the body pairs held, one
         configuration at a time (kept in the state's memo for the curvature)."""
-        key = ("underact.bodies", self.bodies)
+        key = _memo_key(self.bodies if held is None else held)
         memo: Any = state.memo.get(key)
         if memo is None:
             bodies = self.grasp.bodies
@@ -192,10 +210,11 @@ class EquilibriumProblem:
             q_pin = np.asarray(state.q_pin)
             order = state.order
             if q.ndim == 1:
-                memo = bodies.rows(q, q_pin, self.bodies, order)
+                memo = bodies.rows(q, q_pin, self._held(held, 1)[0], order)
             else:
+                pairs = self._held(held, len(q))
                 each = [
-                    bodies.rows(a, b, self.bodies, order) for a, b in zip(q, q_pin, strict=True)
+                    bodies.rows(a, b, h, order) for a, b, h in zip(q, q_pin, pairs, strict=True)
                 ]
                 memo = (
                     np.array([e[0] for e in each]),
@@ -206,7 +225,7 @@ class EquilibriumProblem:
         return memo[0], memo[1], memo[2]
 
     def lagrangian_hessian(
-        self, state: KinematicState, lam: FloatArray, mu: FloatArray
+        self, state: KinematicState, lam: FloatArray, mu: FloatArray, held: Held = None
     ) -> FloatArray:
         """``S = ∇²V + Σ λ_i ∇²ω_i + Σ μ_j ∇²a_j`` (eq. 7), ``+ Σ ν_k ∇²g_k`` of the body pairs
         held, whose multipliers ``ν`` follow the tendons' in ``mu``."""
@@ -217,14 +236,14 @@ class EquilibriumProblem:
         elif lam.size:
             hess += self.grasp.closure_curvature(state, lam)
         if self.bodies:  # mu continues with the body pairs' multipliers ν
-            hess += self._body_curvature(state, mu[..., n_t:])
+            hess += self._body_curvature(state, mu[..., n_t:], held)
         return hess
 
-    def _body_curvature(self, state: KinematicState, nu: FloatArray) -> FloatArray:
+    def _body_curvature(self, state: KinematicState, nu: FloatArray, held: Held) -> FloatArray:
         """``Σ_k ν_k ∇²g_k`` of the body pairs held."""
         bodies = self.grasp.bodies
         assert bodies is not None
-        _, _, kept = self._body_rows(state)
+        _, _, kept = self._body_rows(state, held)
         if np.ndim(nu) == 1:
             return bodies.curvature(kept, nu)
         return np.array([bodies.curvature(k, n) for k, n in zip(kept, nu, strict=True)])

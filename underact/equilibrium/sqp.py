@@ -36,12 +36,24 @@ class _Rows:
     (:attr:`Grasp.batched`), else one state per row, stacked.
     """
 
-    def __init__(self, problem: EquilibriumProblem, alpha: FloatArray, single: bool) -> None:
+    def __init__(
+        self,
+        problem: EquilibriumProblem,
+        alpha: FloatArray,
+        single: bool,
+        held: list[tuple[int, ...]] | None = None,
+    ) -> None:
         self.problem = problem
         self.grasp = problem.grasp
         self.alpha = alpha
         self.single = single
         self.looped = not single and not problem.grasp.batched
+        # the body pairs each row holds, where the rows do not all hold the problem's
+        self.held = held if held is not None and any(h != problem.bodies for h in held) else None
+
+    def _pairs(self, rows: NDArray[np.int64]) -> list[tuple[int, ...]] | None:
+        """The pairs held by ``rows`` (``None``: the problem's, in every row)."""
+        return None if self.held is None else [self.held[r] for r in rows.tolist()]
 
     def state(self, q: FloatArray) -> Any:
         if self.single:
@@ -69,28 +81,49 @@ class _Rows:
         return self._map(self.problem.energy_gradient, state)
 
     def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
-        return self._map(self.problem.constraint_residual, state, self.alpha[rows])
+        pairs = self._pairs(rows)
+        if pairs is None:
+            return self._map(self.problem.constraint_residual, state, self.alpha[rows])
+        return self._map(self.problem.constraint_residual, state, self.alpha[rows], pairs)
 
     def constraints(self, state: Any, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        alpha = self.alpha[rows]
+        alpha, held = self.alpha[rows], self._pairs(rows)
         if self.looped:
-            pairs = [self.problem.constraints(st, a) for st, a in zip(state, alpha, strict=True)]
+            each = [None] * len(rows) if held is None else held
+            pairs = [
+                self.problem.constraints(st, a, h)
+                for st, a, h in zip(state, alpha, each, strict=True)
+            ]
             return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha)
+        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha, held)
         if self.single:
             return np.asarray(c, dtype=np.float64)[None], np.asarray(jac, dtype=np.float64)[None]
         return np.asarray(c, dtype=np.float64), np.asarray(jac, dtype=np.float64)
 
-    def jacobian(self, state: Any) -> FloatArray:
-        return self._map(self.problem.constraint_jacobian, state)
+    def jacobian(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
+        pairs = self._pairs(rows)
+        if pairs is None:
+            return self._map(self.problem.constraint_jacobian, state)
+        return self._map(self.problem.constraint_jacobian, state, pairs)
 
-    def hessian(self, state: Any, y: FloatArray) -> FloatArray:
+    def hessian(self, state: Any, y: FloatArray, rows: NDArray[np.int64]) -> FloatArray:
         m_c = self.problem.n_contact_rows
-        S = self._map(
-            lambda st, yy: self.problem.lagrangian_hessian(st, yy[..., :m_c], yy[..., m_c:]),
-            state,
-            y,
-        )
+        pairs = self._pairs(rows)
+        if pairs is None:
+            S = self._map(
+                lambda st, yy: self.problem.lagrangian_hessian(st, yy[..., :m_c], yy[..., m_c:]),
+                state,
+                y,
+            )
+        else:
+            S = self._map(
+                lambda st, yy, h: self.problem.lagrangian_hessian(
+                    st, yy[..., :m_c], yy[..., m_c:], h
+                ),
+                state,
+                y,
+                pairs,
+            )
         return 0.5 * (S + np.swapaxes(S, -1, -2))
 
     def forces(self, state: Any, y: FloatArray) -> list[FloatArray]:
@@ -131,10 +164,10 @@ def solve_equilibria(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium
 
 
 def solve_batches(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
-    """Solve many problems, those of one grasp (with the same held coordinates, wrench and
-    settings) together as one batch of the SQP loop; each result is what
-    :func:`solve_equilibrium` gives for that problem (to rounding: the batch's numbers are
-    summed in another order).
+    """Solve many problems, those of one grasp (with the same held coordinates, wrench,
+    settings and number of body pairs held) together as one batch of the SQP loop; each
+    result is what :func:`solve_equilibrium` gives for that problem (to rounding: the batch's
+    numbers are summed in another order).
 
     A grasp whose contact, tendon and joint models do not all broadcast over a batch
     (:attr:`Grasp.batched`) is evaluated row by row inside the same loop.
@@ -147,7 +180,7 @@ def solve_batches(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
     out: list[Equilibrium | None] = [None] * len(problems)
     groups: dict[Any, list[int]] = {}
     for i, p in enumerate(problems):
-        key = (id(p.grasp), p.fixed, p.use_contacts, p.settings, p.wrench.tobytes(), p.bodies)
+        key = (id(p.grasp), p.fixed, p.use_contacts, p.settings, p.wrench.tobytes(), len(p.bodies))
         groups.setdefault(key, []).append(i)
     for members in groups.values():
         results = _solve([problems[i] for i in members], single=False)
@@ -163,12 +196,13 @@ def solve_single(problem: EquilibriumProblem) -> Equilibrium:
 
 def _same_batch(p: EquilibriumProblem, first: EquilibriumProblem) -> bool:
     """Whether ``p`` can share ``first``'s batch: the same grasp, held coordinates, contacts,
-    settings and wrench (compared by identity first: a map's level shares them all)."""
+    settings and wrench (compared by identity first: a map's level shares them all), and as
+    many body pairs held (each row evaluates its own)."""
     return (
         p.grasp is first.grasp
         and p.fixed == first.fixed
         and p.use_contacts == first.use_contacts
-        and p.bodies == first.bodies
+        and len(p.bodies) == len(first.bodies)
         and (p.settings is first.settings or p.settings == first.settings)
         and (p.wrench is first.wrench or np.array_equal(p.wrench, first.wrench))
     )
@@ -186,7 +220,7 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     finite_lo, finite_hi = np.isfinite(lo_free), np.isfinite(hi_free)
     zero = g.initial_guess_zero()
     alpha_all = np.array([p.alpha for p in problems])
-    ev = _Rows(first, alpha_all, single)
+    ev = _Rows(first, alpha_all, single, [p.bodies for p in problems])
 
     # per-row outcome, filled as rows finish
     q_out = np.array([p.guess for p in problems], dtype=np.float64)
@@ -245,7 +279,7 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         converged = (np.abs(stat).max(axis=-1, initial=0.0) <= s.stationarity_tol) & (
             np.abs(c).max(axis=-1, initial=0.0) <= s.constraint_tol
         )
-        lag = ev.hessian(state, y)
+        lag = ev.hessian(state, y, rows)
         any_converged = bool(converged.any())
         if any_converged:
             for i in rows[converged].tolist():
@@ -341,7 +375,7 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             y = np.where(tk < 1.0, y + tk * (y_new - y), y_new)
             z, q, rho, c, energy = z_new, q_new, r, c_new, energy_new
         state = trial
-        jac = ev.jacobian(state)
+        jac = ev.jacobian(state, rows)
         grad = ev.gradient(state)
     return _results(problems, finals, status, reason, infeasible, iterations)
 
