@@ -337,3 +337,40 @@ def test_steps_of_rows_with_numbers_that_are_not_finite_fail_alone() -> None:
     assert steps.solved.tolist() == [True, False]
     assert "not finite" in steps.failure[1] and 0 not in steps.failure
     np.testing.assert_allclose(steps.d[0], [-0.5, 0.5], atol=1e-14)  # min ½|d|² + d₀, d₀ + d₁ = 0
+
+
+def test_problems_holding_other_pairs_share_a_batch() -> None:
+    """Two problems holding different body pairs (the buckled pinch and its mirror image, each
+    starting a little off its equilibrium) solved as one batch give what each gives alone."""
+    from dataclasses import replace
+
+    from underact.equilibrium.sqp import solve_batches, solve_single
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    start = underact.initial_grasp(grasp, squeeze=0.002)
+    eq = start.equilibrium
+    mirrored = solve_single(
+        replace(
+            eq.problem,
+            alpha=start.alpha[::-1].copy(),
+            guess=_mirror(grasp, eq.q),
+            bodies=tuple(
+                grasp.bodies.touching(
+                    eq.problem.bodies, grasp.bodies.gaps(grasp.to_pinocchio(_mirror(grasp, eq.q)))
+                )
+            ),
+        )
+    )
+    assert mirrored.converged and mirrored.problem.bodies != eq.problem.bodies
+    off = np.zeros(grasp.nv)
+    off[: grasp.n_theta] = 1e-3
+    problems = [
+        replace(r.problem, guess=grasp.integrate(r.q, off), alpha=r.problem.alpha + 1e-4)
+        for r in (eq, mirrored)
+    ]
+    together = solve_batches(problems)
+    for p, r in zip(problems, together, strict=True):
+        alone = solve_single(p)
+        assert r.converged and alone.converged and r.problem.bodies == p.bodies
+        np.testing.assert_allclose(r.q, alone.q, atol=1e-12)
+        np.testing.assert_allclose(r.body_multipliers, alone.body_multipliers, rtol=1e-9)
