@@ -374,3 +374,36 @@ def test_problems_holding_other_pairs_share_a_batch() -> None:
         assert r.converged and alone.converged and r.problem.bodies == p.bodies
         np.testing.assert_allclose(r.q, alone.q, atol=1e-12)
         np.testing.assert_allclose(r.body_multipliers, alone.body_multipliers, rtol=1e-9)
+
+
+def test_body_force_rates_match_re_solving() -> None:
+    """``∂f/∂α`` of a held body pair (the judge's, from the KKT system (10), which a map uses
+    to tell whether a contact lasts into the next node) against central differences of
+    re-solved equilibria holding the same pair."""
+    from dataclasses import replace
+
+    from underact.analysis.judge import judge
+    from underact.equilibrium.sqp import solve_single
+    from underact.manifold import _lasting
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    eq = underact.initial_grasp(grasp, squeeze=0.0016).equilibrium  # the fingertips pressed
+    node = judge(eq)
+    assert node.reason == "" and node.dforce_dalpha is not None and eq.problem.bodies
+    assert node.dforce_dalpha.shape == (1, len(grasp.tendons))
+    h = 1e-7  # (near the buckling point the force is far from linear: 1.4e-5 at h = 1e-6)
+    for i in range(len(grasp.tendons)):
+        e = np.zeros(len(grasp.tendons))
+        e[i] = h
+        plus, minus = (
+            solve_single(replace(eq.problem, alpha=eq.problem.alpha + s * e, guess=eq.q))
+            for s in (1.0, -1.0)
+        )
+        assert plus.converged and minus.converged
+        rate = (plus.body_forces - minus.body_forces) / (2 * h)
+        np.testing.assert_allclose(node.dforce_dalpha[:, i], rate, rtol=1e-6)
+        # a step along which the force would vanish ends the contact at the next node
+        f, r = eq.body_forces[0], node.dforce_dalpha[0, i]
+        held = (eq.problem.bodies, eq.body_forces, node.dforce_dalpha)
+        assert _lasting(held, i, -2.0 * f / r) == ()
+        assert _lasting(held, i, 0.5 * f / r if r > 0 else -0.5 * f / r) == eq.problem.bodies

@@ -21,7 +21,7 @@ import itertools
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -430,6 +430,19 @@ def _check_friction(max_friction: float | None) -> None:
         )
 
 
+def _lasting(
+    held: tuple[tuple[int, ...], FloatArray, FloatArray | None], tendon: int, delta: float
+) -> tuple[int, ...]:
+    """Of a parent's body pairs ``held`` (pairs, forces ``f`` [N], ``∂f/∂α``), those still
+    pushing at the child ``α + delta·e_tendon`` to first order, ``f + delta ∂f/∂α_i > 0``
+    (all of them without the rates): the child starts holding these."""
+    pairs, forces, rates = held
+    if rates is None or rates.shape[0] != len(pairs):
+        return pairs
+    predicted = forces + delta * rates[:, tendon]
+    return tuple(k for k, f in zip(pairs, predicted.tolist(), strict=True) if f > 0.0)
+
+
 def map_manifold(
     grasp: Grasp,
     root: Equilibrium,
@@ -495,7 +508,10 @@ def map_manifold(
     # (q, ∂q/∂α) of the stable nodes of the level before the frontier, for the predictor
     previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
     complete = True  # until a node the search would visit is left out for max_nodes
-    held_at = {0: root.problem.bodies}  # the body pairs each frontier node holds
+    # the body pairs each frontier node holds, their forces [N] and ∂f/∂α [N/m]
+    held_at: dict[int, tuple[tuple[int, ...], FloatArray, FloatArray | None]] = {
+        0: (root.problem.bodies, root.body_forces, first.dforce_dalpha)
+    }
     while frontier:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
@@ -531,21 +547,30 @@ def map_manifold(
             )
             for nb, guess in zip(cells, guesses, strict=True)
         ]
-        if grasp.bodies is not None:  # the parent's body contacts held from the start
-            problems = [
-                replace(p, bodies=held_at[k]) if held_at[k] else p
-                for p, k in zip(problems, parents, strict=True)
-            ]
+        # a parent's body contacts still pushing at the child, held from the start
+        starts = [
+            _lasting(held_at[k], i, sign * step) if held_at[k][0] else None
+            for k, (_, i, sign) in zip(parents, which, strict=True)
+        ]
         if observe is not None:
             observe(problems)
-        nodes = judge_batch(solve_equilibria(problems), max_friction=max_friction)
+        solved = (
+            solve_equilibria(problems, body_starts=starts)
+            if grasp.bodies is not None
+            else solve_equilibria(problems)
+        )
+        nodes = judge_batch(solved, max_friction=max_friction)
         previous = {c: (q, t) for c, _, q, t in frontier if t is not None}
         frontier = []
         for nb, k, node in zip(cells, parents, nodes, strict=True):
             index = table.add(nb, k, node)
             if node.reason == "":
                 frontier.append((nb, index, node.equilibrium.q, node.dq_dalpha))
-                held_at[index] = node.equilibrium.problem.bodies
+                held_at[index] = (
+                    node.equilibrium.problem.bodies,
+                    node.equilibrium.body_forces,
+                    node.dforce_dalpha,
+                )
         if progress is not None:
             progress(len(table), len(frontier))
     seconds = time.perf_counter() - started

@@ -77,6 +77,8 @@ class NodeResult:
         margin: Smallest eigenvalue of ``Zᵀ S Z``.
         min_normal: Weakest contact normal force [N].
         dq_dalpha: ``∂q/∂α`` (12) at a kept node, for the next nodes' warm start.
+        dforce_dalpha: ``∂f/∂α`` (k, n_tendons) of the body pairs held (``f = −ν``, from the
+            same system) at a kept node: whether a contact lasts into the next nodes.
         clearance: Smallest distance between fingers [m] (NaN without collision geometry);
             with body contacts, the smallest gap of every body pair.
         body_contacts: How many body contacts the equilibrium holds.
@@ -90,19 +92,33 @@ class NodeResult:
     dq_dalpha: FloatArray | None = None
     clearance: float = float("nan")
     body_contacts: int = 0
+    dforce_dalpha: FloatArray | None = None
 
 
 def tangent(S: FloatArray, J: FloatArray, n_tendons: int, m_contact: int) -> FloatArray | None:
     """``∂q/∂α`` from the KKT system (10) at judged nodes, for the next nodes' first guess:
     ``S`` (..., nv, nv), ``J`` (..., m, nv) → (..., nv, n_tendons); ``None`` where singular
     (for a batch: if any node's system is; those nodes' children start from the parent)."""
+    rates = kkt_rates(S, J, n_tendons, m_contact)
+    return None if rates is None else rates[0]
+
+
+def kkt_rates(
+    S: FloatArray, J: FloatArray, n_tendons: int, m_contact: int
+) -> tuple[FloatArray, FloatArray] | None:
+    """``∂q/∂α`` (..., nv, n_tendons) and the multipliers' ``∂y/∂α`` (..., m, n_tendons) of
+    every row of ``J`` (contacts, tendons, body pairs held) from the KKT system (10); ``None``
+    where singular."""
     nv, nj = S.shape[-1], J.shape[-2]
     rhs = np.zeros((nv + nj, n_tendons))
     rhs[nv + m_contact + np.arange(n_tendons), np.arange(n_tendons)] = 1.0
     try:
-        return np.asarray(np.linalg.solve(kkt_matrix(S, J), rhs)[..., :nv, :], dtype=np.float64)
+        sol = np.linalg.solve(kkt_matrix(S, J), rhs)
     except np.linalg.LinAlgError:
         return None
+    return np.asarray(sol[..., :nv, :], dtype=np.float64), np.asarray(
+        sol[..., nv:, :], dtype=np.float64
+    )
 
 
 def _collided(equilibria: Sequence[Equilibrium]) -> NDArray[np.bool_]:
@@ -150,6 +166,7 @@ def judge_batch(
         reasons[_collided(eqs)] = Rejection.COLLISION.value
         kept = np.flatnonzero(reasons == "")
         tangents: dict[int, FloatArray] = {}
+        force_rates: dict[int, FloatArray] = {}
         g = eqs[0].problem.grasp
         n_t, m_c = len(g.tendons), g.n_contact_rows
         # nodes with the same active rows solved together (the usual case: all of them)
@@ -159,9 +176,12 @@ def judge_batch(
         for members in groups.values():
             S = np.array([eqs[k].kkt_data().pseudo_stiffness for k in members])
             J = np.array([core.active_jacobian[k] for k in members])
-            t = tangent(S, J, n_t, m_c)
-            if t is not None and np.all(np.isfinite(t)):
-                tangents.update(zip(members, t, strict=True))
+            rates = kkt_rates(S, J, n_t, m_c)
+            if rates is not None and np.all(np.isfinite(rates[0])):
+                tangents.update(zip(members, rates[0], strict=True))
+                for k, dy in zip(members, rates[1], strict=True):
+                    # the body rows follow the contacts' and the tendons' ([Ω; A; bodies; E])
+                    force_rates[k] = -dy[m_c + n_t : m_c + n_t + len(eqs[k].problem.bodies)]
         q_pin = g.to_pinocchio(np.array([eq.q for eq in eqs]))
         for k, (i, eq) in enumerate(zip(solved, eqs, strict=True)):
             if eq.problem.grasp.bodies is not None:
@@ -177,6 +197,7 @@ def judge_batch(
                 tangents.get(k) if reasons[k] == "" else None,
                 gap[0] if gap is not None else nan,
                 len(eq.problem.bodies),
+                force_rates.get(k) if reasons[k] == "" else None,
             )
     return [r for r in out if r is not None]
 

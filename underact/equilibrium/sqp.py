@@ -153,13 +153,18 @@ def _with_bodies(problem: EquilibriumProblem) -> bool:
     return problem.grasp.bodies is not None
 
 
-def solve_equilibria(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
+def solve_equilibria(
+    problems: Sequence[EquilibriumProblem],
+    *,
+    body_starts: Sequence[tuple[int, ...] | None] | None = None,
+) -> list[Equilibrium]:
     """:func:`solve_batches`, inside the active set of the unilateral body contacts where the
-    grasp has them (:func:`~underact.equilibrium.unilateral.solve_unilateral`)."""
+    grasp has them (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``body_starts``
+    its ``starts``)."""
     if problems and any(_with_bodies(p) for p in problems):
         from underact.equilibrium.unilateral import solve_unilateral
 
-        return solve_unilateral(problems, single=False)
+        return solve_unilateral(problems, single=False, starts=body_starts)
     return solve_batches(problems)
 
 

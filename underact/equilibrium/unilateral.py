@@ -7,11 +7,12 @@ contact are equality rows ``g_k(q) = 0`` of the problem (:attr:`EquilibriumProbl
 so that every SQP step, its KKT system, ``S`` and the stability judgement see them; which pairs
 are held is settled here, the outer loop of an active-set method:
 
-1. start with the pairs the problem holds (a map node: its parent's) and those that touch at
+1. start with the pairs the problem holds and those that touch at
    the first guess (``−``:data:`GUESS_DEPTH` ``≤ g ≤`` :data:`~underact.bodies.START_GAP`; a
    pair deeper through at the guess is no contact carried over but a guess that does not meet
    the constraints, such as a linkage's guess with its loops open, and is left to step 2), one
-   per two bodies (:attr:`~underact.bodies.BodyContacts.groups`);
+   per two bodies (:attr:`~underact.bodies.BodyContacts.groups`) — or with the pairs given
+   (a map node: those of its parent still pushing there to first order);
 2. solve; the pairs that now penetrate (``g <`` −:data:`~underact.bodies.ADD_GAP`, hpp-fcl's
    distance at the solution) join — of several, those that meet first on the straight path
    from the first guess to the solution — and the problem is solved again from where they
@@ -44,10 +45,15 @@ GUESS_DEPTH = 1e-4
 
 
 def solve_unilateral(
-    problems: Sequence[EquilibriumProblem], *, single: bool = False
+    problems: Sequence[EquilibriumProblem],
+    *,
+    single: bool = False,
+    starts: Sequence[tuple[int, ...] | None] | None = None,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
-    ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does."""
+    ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
+    ``starts``: for each problem the pairs it starts holding, exactly (``None``: step 1 of the
+    module), such as those of a map node's parent still pushing at the node to first order."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
     n = len(problems)
@@ -61,12 +67,16 @@ def solve_unilateral(
         if bodies is None:
             plain.append(i)
             continue
-        gaps = _gaps(p, p.guess)
-        near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
-        given = {bodies.groups[k] for k in p.bodies}
-        start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
-        if start:
-            current[i] = replace(p, bodies=tuple(sorted({*p.bodies, *start})))
+        chosen = None if starts is None else starts[i]
+        if chosen is not None:
+            current[i] = replace(p, bodies=tuple(sorted(chosen)))
+        else:
+            gaps = _gaps(p, p.guess)
+            near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
+            given = {bodies.groups[k] for k in p.bodies}
+            start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
+            if start:
+                current[i] = replace(p, bodies=tuple(sorted({*p.bodies, *start})))
         tried[i].add(_key(bodies, current[i].bodies))
         pending.append(i)
     if plain:
