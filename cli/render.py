@@ -59,6 +59,14 @@ def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
             else ""
         )
     )
+    if ig.get("gave_way") is not None:
+        out.print(
+            f"  the grasp lost its stability at a squeeze of "
+            f"{fmt(ig['gave_way'], ig.get('squeeze_unit', L))} (the smallest eigenvalue of its "
+            "reduced stiffness fell to zero) and gave way along its softest mode: pressed "
+            "together, the fingertips buckled sideways. The grasp below is past the buckling, "
+            "on one side; a mirror-symmetric hand can give way to either side"
+        )
     if not eq["converged"]:
         _print_failed(out, eq, ig, L, verbose)
         _print_design_rules(out, d)

@@ -302,12 +302,19 @@ def test_fingertips_squeezed_together_buckle_to_either_side() -> None:
     slides over the other and the object turns. That equilibrium holds one body contact
     (pushing, no interpenetration), and its mirror image is an equilibrium alike: solved from
     the mirrored configuration it stays there, with the tendons' tensions swapped."""
+    from underact.analysis.judge import judge
     from underact.equilibrium import build_equilibrium, solve_equilibrium
 
     grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
     start = underact.initial_grasp(grasp, squeeze=0.002)
     eq = start.equilibrium
     assert start.squeeze_reached == pytest.approx(0.002)
+    # the continuation went on past the loss of stability along the softest mode, where the
+    # pressed fingertips' symmetric grasp stops being stable (between 1.6 and 1.61 mm)
+    assert start.gave_way is not None and 0.0016 < start.gave_way < 0.00161
+    before = underact.initial_grasp(grasp, squeeze=0.0016).equilibrium
+    assert before.problem.bodies and abs(before.q[grasp.object_q][2]) < 1e-9  # not turned
+    assert judge(before).margin > 0.0
     assert eq.converged and len(eq.problem.bodies) == 1
     assert eq.body_forces[0] > 0.1 and eq.clearance > -1e-9
     psi = eq.q[grasp.object_q][2]

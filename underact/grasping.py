@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from dataclasses import replace as dc_replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +58,9 @@ class InitialGrasp:
         reached: The equilibrium at ``squeeze_reached`` (the first-contact one if none).
         closing: Per tendon, the sign (±1) of the input change that closes the hand
             (:func:`closing_directions`; −1, shortening, for the usual tendon).
+        gave_way: The squeeze [m, or rad] at which the grasp lost its stability and the
+            continuation went on along its softest mode (a buckling: fingertips pressed
+            together give way sideways; :func:`initial_grasp`), ``None`` where it did not.
     """
 
     alpha_touch: FloatArray
@@ -68,6 +72,7 @@ class InitialGrasp:
     squeeze_reached: float
     reached: Equilibrium
     closing: FloatArray = field(default_factory=lambda: np.zeros(0))
+    gave_way: float | None = None
 
 
 class SqueezeNotReached(EquilibriumNotFound):
@@ -313,8 +318,9 @@ def initial_grasp(
         squeeze: Input change past first contact [m, or rad for angle inputs], in
             ``(0, MAX_SQUEEZE)``, each tendon moved the way that closes the hand
             (:func:`closing_directions`).
-        steps: Continuation steps for the squeeze (shortened where a step fails to converge,
-            down to 1/64 of the first).
+        steps: Continuation steps for the squeeze (shortened where a step fails to converge
+            or a body contact begins, down to 1/64 of the first; past a loss of stability,
+            continued along the softest mode: :attr:`InitialGrasp.gave_way`).
         settings: Solver settings.
         require: Raise if the squeezed equilibrium is not found; with ``False`` the result
             carries the unconverged equilibrium (its ``status`` and ``reason`` say why).
@@ -339,27 +345,56 @@ def initial_grasp(
         q[c.coords] = c.initial_coordinates(state)
     grasp.set_references(q)
     touch_q = q.copy()
-    result = reached = touch
+    result = reached = before = touch
     done, step = 0.0, squeeze / steps
+    base = settings or SolverSettings()
+    # a step that the SQP does not finish soon is halved rather than pursued (near a loss of
+    # stability it would take its 100 iterations)
+    stepping = dc_replace(base, max_iterations=min(base.max_iterations, CONTINUATION_ITERATIONS))
+    gave_way: float | None = None
     while done < squeeze * (1 - 1e-12):
         step = min(step, squeeze - done)
         alpha = alpha_touch + closing * (done + step)
-        problem = build_equilibrium(grasp, alpha, guess=q, settings=settings)
+        problem = build_equilibrium(grasp, alpha, guess=q, settings=stepping)
         result = solve_equilibrium(problem)
-        if result.converged:
+        shortest = squeeze / (steps * 64)
+        new_contact = bool(set(result.problem.bodies) - set(reached.problem.bodies))
+        if result.converged and not (new_contact and step > shortest):
             done += step
-            q, reached = result.q, result
+            q, before, reached = result.q, reached, result
             step *= 1.5
             continue
-        if step > squeeze / (steps * 64):  # adaptive continuation: a smaller step
+        collapsing = (
+            not result.converged
+            and gave_way is None
+            and reached is not touch
+            and before is not touch
+            and _losing_stability(before, reached)
+        )
+        if step > shortest and not collapsing:  # a smaller step (or a contact located)
             step *= 0.25
             continue
+        if gave_way is None and reached is not touch:
+            past = _give_way(grasp, reached, alpha, settings)
+            if past is not None:  # on past the loss of stability, along the branch found
+                gave_way, done, q, reached, result = done, done + step, past.q, past, past
+                step *= 1.5
+                continue
         if require:
             causes = physical_causes(
                 grasp, result.q, squeeze_reached=done or None, held=result.problem.bodies
             )
             raise SqueezeNotReached(result, squeeze, done, causes)
         break
+
+    def unstepped(eq: Equilibrium) -> Equilibrium:
+        """``eq`` as solved with the caller's settings: a step that converged within the cap
+        takes the same iterations under any larger one."""
+        if eq.converged and eq.problem.settings is stepping:
+            return dc_replace(eq, problem=dc_replace(eq.problem, settings=base))
+        return eq
+
+    result, reached = unstepped(result), unstepped(reached)
     return InitialGrasp(
         alpha_touch,
         alpha_touch + closing * squeeze,
@@ -370,7 +405,60 @@ def initial_grasp(
         done,
         reached,
         closing,
+        gave_way,
     )
+
+
+#: SQP iterations a continuation step of :func:`initial_grasp` may take before it is halved.
+CONTINUATION_ITERATIONS = 30
+
+#: How far [rad, m: the largest coordinate change] :func:`initial_grasp` sets the guess off a
+#: grasp that lost its stability, along its softest mode: the larger first (past a buckling
+#: the branch grows fast, 0.07 rad of object rotation 5 µm of squeeze past the iHY pinch's),
+#: then the smaller.
+GIVE_WAY_STEPS = (0.1, 0.01)
+
+
+def _losing_stability(before: Equilibrium, reached: Equilibrium) -> bool:
+    """Whether the smallest eigenvalue of the reduced stiffness fell by more than half from
+    ``before`` to ``reached``, the last two equilibria of the continuation: a failure right
+    after is a loss of stability, not a step too long."""
+    from underact.analysis.stability import stability_core
+
+    core = stability_core([before, reached])
+    first, last = core.smallest_eigenvalue.tolist()
+    return bool(core.independent.all()) and 0.0 < last < 0.5 * first
+
+
+def _give_way(
+    grasp: Grasp, reached: Equilibrium, alpha: FloatArray, settings: SolverSettings | None
+) -> Equilibrium | None:
+    """The equilibrium at ``alpha`` past a loss of stability of ``reached``, or ``None``.
+
+    Where the smallest eigenvalue of the reduced stiffness ``Zᵀ S Z`` falls to zero along the
+    squeeze (fingertips pressed together that buckle sideways), the equilibrium of the deeper
+    squeeze lies off the path the continuation followed, and a guess on that path sits on a
+    saddle that the SQP leaves too slowly. The guess is set off along the softest mode
+    ``Z v`` (``v`` the eigenvector of the smallest eigenvalue) by each of
+    :data:`GIVE_WAY_STEPS`, first the way of its largest component, then the other, as
+    continuation methods switch branches at a bifurcation (which way a real hand gives way
+    depends on its imperfections)."""
+    from underact.analysis.stability import stability_core
+
+    core = stability_core([reached])
+    if not core.independent[0] or core.reduced[0].size == 0:
+        return None
+    _, vectors = np.linalg.eigh(core.reduced[0])
+    mode = core.null_basis[0] @ vectors[:, 0]
+    mode /= float(mode[int(np.argmax(np.abs(mode)))])  # its largest component +1
+    for size in GIVE_WAY_STEPS:
+        for sign in (1.0, -1.0):
+            guess = grasp.integrate(reached.q, sign * size * mode)
+            problem = build_equilibrium(grasp, alpha, guess=guess, settings=settings)
+            result = solve_equilibrium(problem)
+            if result.converged:
+                return result
+    return None
 
 
 def physical_causes(

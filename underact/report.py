@@ -127,6 +127,9 @@ class Report:
             "initial_grasp": {
                 "squeeze": conv(self.initial.squeeze, squeeze_unit),
                 "squeeze_reached": conv(self.initial.squeeze_reached, squeeze_unit),
+                "gave_way": None
+                if self.initial.gave_way is None
+                else conv(self.initial.gave_way, squeeze_unit),
                 "alpha_touch": [
                     conv(a, u) for a, u in zip(self.initial.alpha_touch, alpha_units, strict=True)
                 ],
