@@ -64,6 +64,13 @@ _QUERY_TOL = 1e-10
 _WITNESS_SLACK = 1e-6
 #: A normal component below this does not put a witness on a face.
 _NORMAL_TOL = 1e-6
+#: A witness on a cylinder's rim is taken on the rim (a circle) where the normal's component
+#: along the rim's radius is above this (else the rim lies about flat on what it touches, every
+#: rim point about equally close, and it is taken as a vertex at the witness).
+_RIM_TOL = 1e-3
+#: Newton steps on the rim's angle at most, and the largest step [rad].
+_RIM_STEPS = 30
+_RIM_MAX_STEP = 0.5
 
 
 def check_bodies(mode: str) -> str:
@@ -121,19 +128,28 @@ class Feature:
 
     Attributes:
         kind: ``point`` (a vertex, a sphere's centre, a capsule's end), ``line`` (an edge, the
-            axis of a cylinder's or capsule's side) or ``plane`` (a face, a cylinder's cap).
+            axis of a cylinder's or capsule's side), ``plane`` (a face, a cylinder's cap) or
+            ``circle`` (a cylinder's rim, where its side meets a cap).
         origin: A point of it [m, the body frame's coordinates]: the point, a point of the
-            line, a point of the plane.
-        direction: The line's unit direction or the plane's outward unit normal (zero for a
-            point).
+            line, a point of the plane, the circle's centre.
+        direction: The line's unit direction, the plane's outward unit normal or the circle's
+            axis (its cap's outward normal; zero for a point).
         radius: The distance [m] of the surface from the point or line (0 for a vertex, an
-            edge or a face).
+            edge, a face or a rim).
+        ring: The circle's radius ``R`` [m] (0 for the others).
+        e1, e2: The circle's orthonormal axes in its plane (the cylinder's x and y axes): its
+            points are ``origin + R (cos θ e1 + sin θ e2)`` (zero for the others).
+        angle: The angle ``θ`` [rad] of the witness point on the circle (0 for the others).
     """
 
     kind: str
     origin: FloatArray
     direction: FloatArray
     radius: float
+    ring: float = 0.0
+    e1: FloatArray = field(default_factory=lambda: np.zeros(3))
+    e2: FloatArray = field(default_factory=lambda: np.zeros(3))
+    angle: float = 0.0
 
 
 def _bounding_radius(shape: Any) -> float:
@@ -162,10 +178,13 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
     sphere centre, cylinder side/cap, capsule side/end.
 
     A witness on a face's boundary belongs to the faces the normal has a component along (a
-    vertex pressed on a face is a vertex; a face pressed on anything is a face). A cylinder's
-    rim (the circle where side and cap meet, touched off both) and any other shape are taken
-    as a vertex at the witness point: exact to first order, the curvature term then misses the
-    rim's or the surface's own curvature (docs/derivations.md, "Body contacts").
+    vertex pressed on a face is a vertex; a face pressed on anything is a face). A witness on a
+    cylinder's rim (within :data:`FEATURE_TOL` of side and cap, the normal with a component
+    along both) is on the rim, a ``circle``, unless the normal's radial component is below
+    :data:`_RIM_TOL` (the rim about flat on what it touches: every rim point about equally
+    close); that rim and any other shape are taken as a vertex at the witness point: exact to
+    first order, the curvature term then misses the rim's or the surface's own curvature
+    (docs/derivations.md, "Body contacts").
     """
     import coal
 
@@ -209,13 +228,36 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
             return Feature("line", np.array([0.0, 0.0, p[2]]), axis_z, r)
         if cap and not side:
             return Feature("plane", p.copy(), np.copysign(1.0, p[2]) * axis_z, 0.0)
+        if side and cap and float(np.hypot(n[0], n[1])) > _RIM_TOL * float(np.linalg.norm(n)):
+            return Feature(
+                "circle",
+                np.array([0.0, 0.0, np.copysign(h, p[2])]),
+                np.copysign(1.0, p[2]) * axis_z,
+                0.0,
+                ring=r,
+                e1=np.array([1.0, 0.0, 0.0]),
+                e2=np.array([0.0, 1.0, 0.0]),
+                angle=float(np.arctan2(p[1], p[0])),
+            )
     return Feature("point", p, zero, 0.0)
 
 
 def _in_frame(feature: Feature, placement: pin.SE3) -> Feature:
     """The feature moved from the shape's frame into its body frame."""
     R, t = placement.rotation, placement.translation
-    return Feature(feature.kind, R @ feature.origin + t, R @ feature.direction, feature.radius)
+    origin, direction = R @ feature.origin + t, R @ feature.direction
+    if feature.kind != "circle":
+        return Feature(feature.kind, origin, direction, feature.radius)
+    return Feature(
+        "circle",
+        origin,
+        direction,
+        feature.radius,
+        ring=feature.ring,
+        e1=R @ feature.e1,
+        e2=R @ feature.e2,
+        angle=feature.angle,
+    )
 
 
 # ---------------------------------------------------------------------- the gap on features
@@ -233,16 +275,62 @@ class GapModel:
     """The gap of one active pair as a function of material points and vectors.
 
     Attributes:
-        case: ``plane-point``, ``point-point``, ``point-line`` or ``line-line``.
+        case: ``plane-point``, ``point-point``, ``point-line``, ``line-line``, or a rim
+            against a face, a rounded point or a rounded line: ``circle-plane``,
+            ``circle-point``, ``circle-line`` (the rim's centre, ``e1`` and ``e2`` first).
         items: The points and vectors it reads, each fixed in frame ``a`` or ``b``.
         radius: The radii subtracted [m].
         sign: ``±1`` of the line–line distance.
+        ring: The rim's radius ``R`` [m] (the ``circle-*`` cases).
+        angle: Where the search for the rim's nearest point starts, ``θ`` [rad] (the witness).
     """
 
     case: str
     items: list[_Item]
     radius: float
     sign: float = 1.0
+    ring: float = 0.0
+    angle: float = 0.0
+
+
+#: The point case each rim case minimises over the rim, and where the rim's point is in it.
+_RIM_CASES = {
+    "circle-plane": ("plane-point", 2),
+    "circle-point": ("point-point", 0),
+    "circle-line": ("point-line", 0),
+}
+
+
+def _rim_model(fa: Feature, fb: Feature) -> GapModel | None:
+    """The ``circle-*`` model of a rim against a face, a rounded point or a rounded line; None
+    for a rim on a rim or on a sharp vertex or edge (no smooth distance where they touch)."""
+    if (fa.kind == "circle") == (fb.kind == "circle"):
+        return None
+    rim, other, rs = (fa, fb, 0) if fa.kind == "circle" else (fb, fa, 1)
+    items = [_Item(rs, rim.origin, True), _Item(rs, rim.e1, False), _Item(rs, rim.e2, False)]
+    os = 1 - rs
+    if other.kind == "plane":
+        items += [_Item(os, other.direction, False), _Item(os, other.origin, True)]
+        case = "circle-plane"
+    elif other.radius <= 0.0:
+        return None
+    elif other.kind == "point":
+        items.append(_Item(os, other.origin, True))
+        case = "circle-point"
+    else:
+        items += [_Item(os, other.origin, True), _Item(os, other.direction, False)]
+        case = "circle-line"
+    return GapModel(case, items, other.radius, ring=rim.ring, angle=rim.angle)
+
+
+def _rim_vertex(feature: Feature, witness: FloatArray | None) -> Feature:
+    """A rim taken as a vertex at its witness point (or at its witness angle)."""
+    if feature.kind != "circle":
+        return feature
+    if witness is None:
+        cs, sn = np.cos(feature.angle), np.sin(feature.angle)
+        witness = feature.origin + feature.ring * (cs * feature.e1 + sn * feature.e2)
+    return Feature("point", np.asarray(witness, dtype=float), np.zeros(3), 0.0)
 
 
 def gap_model(
@@ -259,7 +347,14 @@ def gap_model(
     lines are parallel). Two sharp features (a vertex on a vertex or an edge: no radius) have
     no smooth distance where they touch; given ``normal_a`` (the a-to-b normal in a's frame)
     and ``wa`` (a's witness), b's point is taken against the plane through ``wa`` normal to it
-    (exact to first order)."""
+    (exact to first order). A rim (``circle``) against a face, a rounded point or a rounded
+    line is the ``circle-*`` case (:func:`gap_function`); on a rim or a sharp vertex or edge it
+    is taken as a vertex at its witness (``wa`` or ``wb``)."""
+    if "circle" in (fa.kind, fb.kind):
+        rim = _rim_model(fa, fb)
+        if rim is not None:
+            return rim
+        fa, fb = _rim_vertex(fa, wa), _rim_vertex(fb, wb)
     z = np.zeros(3)
     if fa.kind == "plane" and fb.kind == "plane":  # face on face: the witness of b as a vertex
         fb = Feature("point", np.asarray(wb, dtype=float), z, 0.0)
@@ -308,6 +403,8 @@ def gap_model(
 
 def gap_function(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
     """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x``."""
+    if model.case in _RIM_CASES:
+        return _rim_gap(model, x)
     eye = np.eye(3)
     k = len(x)
     grad = np.zeros((k, 3))
@@ -384,6 +481,69 @@ def gap_function(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, Float
     block(3, 3, sg * vb.T @ h_vv @ vb)
     block(1, 3, sg * (va.T @ h_vv @ vb - cross_matrix(h_v)))
     return sg * vd / nu - model.radius, grad, hess
+
+
+def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
+    r"""A rim against a face, a rounded point or a rounded line: ``φ(x) = min_θ F(x, θ)``, ``F``
+    the point case (:data:`_RIM_CASES`) at the rim's point ``c(θ) = o + R (cos θ e1 + sin θ e2)``
+    (items ``o, e1, e2`` first, then the other feature's).
+
+    ``θ*`` by safeguarded Newton steps from :attr:`GapModel.angle`; then, by the envelope
+    theorem and the implicit function theorem on ``F_θ(x, θ*(x)) = 0``,
+
+    .. math::  ∇φ = F_x, \qquad ∇²φ = F_{xx} − F_{xθ} F_{θx} / F_{θθ} ,
+
+    ``F_x = Tᵀ ∂F/∂x_b`` and ``F_xx = Tᵀ ∂²F/∂x_b² T`` through the point case's derivatives
+    on its items ``x_b`` (``T = ∂x_b/∂x``: ``c`` is linear in ``o, e1, e2`` at fixed ``θ``),
+    ``F_xθ = Tᵀ ∂²F/∂x_b∂c c' + (∂T/∂θ)ᵀ ∂F/∂x_b``, ``F_θ = F_c·c'``,
+    ``F_θθ = c'ᵀ F_cc c' + F_c·c''``. Where ``F_θθ ≤ 0`` (every rim point equally close) the
+    correction is left out: the rim's point is then a vertex, exact to first order."""
+    centre, e1, e2, *rest = (np.asarray(v, dtype=float) for v in x)
+    base_case, ic = _RIM_CASES[model.case]
+    base = GapModel(base_case, [], model.radius)
+    ring = model.ring
+    c3 = slice(3 * ic, 3 * ic + 3)
+
+    def at(theta: float) -> tuple[float, float, float, FloatArray, FloatArray, FloatArray]:
+        cs, sn = np.cos(theta), np.sin(theta)
+        radial = ring * (cs * e1 + sn * e2)
+        tangent = ring * (cs * e2 - sn * e1)  # c'(θ); c''(θ) = −radial
+        value, g, h = gap_function(base, [*rest[:ic], centre + radial, *rest[ic:]])
+        f_t = float(g[ic] @ tangent)
+        f_tt = float(tangent @ h[c3, c3] @ tangent - g[ic] @ radial)
+        return value, f_t, f_tt, g, h, tangent
+
+    theta = model.angle
+    value, f_t, f_tt, g, h, tangent = at(theta)
+    for _ in range(_RIM_STEPS):
+        step = -f_t / f_tt if f_tt > 0.0 else -np.copysign(_RIM_MAX_STEP, f_t)
+        step = float(np.clip(step, -_RIM_MAX_STEP, _RIM_MAX_STEP))
+        trial = at(theta + step)
+        while trial[0] > value and abs(step) > 1e-9:  # (below: Newton's last, rounding)
+            step *= 0.5
+            trial = at(theta + step)
+        theta += step
+        value, f_t, f_tt, g, h, tangent = trial
+        if abs(step) <= 1e-12:
+            break
+    a, b = ring * np.cos(theta), ring * np.sin(theta)
+    kb = len(rest) + 1
+    k = kb + 2
+    eye = np.eye(3)
+    T = np.zeros((3 * kb, 3 * k))  # ∂x_b/∂x
+    T[c3, 0:3], T[c3, 3:6], T[c3, 6:9] = eye, a * eye, b * eye
+    for j in range(kb):
+        if j != ic:
+            col = 9 + 3 * (j if j < ic else j - 1)
+            T[3 * j : 3 * j + 3, col : col + 3] = eye
+    grad_flat = T.T @ g.reshape(-1)
+    hess = T.T @ h @ T
+    if f_tt > 0.0:
+        f_xt = T.T @ (h[:, c3] @ tangent)
+        f_xt[3:6] -= b * g[ic]
+        f_xt[6:9] += a * g[ic]
+        hess -= np.outer(f_xt, f_xt) / f_tt
+    return value, grad_flat.reshape(k, 3), 0.5 * (hess + hess.T)
 
 
 # ---------------------------------------------------------------------- the pairs of a grasp
