@@ -14,9 +14,10 @@ a constraint row ``g_k(q) = 0`` like the others; its multiplier is ``ν_k = −f
 
 The row of an active pair is written on the *features* that touch (a vertex, an edge or a face
 of a box; the axis of a cylinder's or capsule's side, the centre of a sphere or a capsule's
-end; a cylinder's cap), each a point, line or plane fixed on its body with a radius
-(:func:`feature_of`): the gap is then an explicit function of a few material points and vectors
-(:class:`Feature`), with exact first and second derivatives in the grasp's tangent coordinates.
+end; a cylinder's cap or its rim), each a point, line, plane or circle fixed on its body with a
+radius (:func:`feature_of`): the gap is then an explicit function of a few material points and
+vectors (:class:`Feature`; on a rim, the least over the rim's points), with exact first and
+second derivatives in the grasp's tangent coordinates.
 hpp-fcl (through Pinocchio's collision model of the hand's URDF geometry) gives the distances of
 every pair and, for an active one, the witness points that say which features touch.
 
@@ -483,6 +484,28 @@ def gap_function(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, Float
     return sg * vd / nu - model.radius, grad, hess
 
 
+def _point_case(
+    case: str, c: FloatArray, rest: Sequence[FloatArray], radius: float
+) -> tuple[float, FloatArray, FloatArray]:
+    """``F``, ``∂F/∂c`` and ``∂²F/∂c²`` of a point case in its point ``c`` alone (the other
+    items ``rest`` held), for the search along a rim."""
+    if case == "plane-point":  # F = n·(c − o) − r
+        n, o = rest
+        return float(n @ (c - o)) - radius, n, np.zeros((3, 3))
+    if case == "point-point":  # F = |p − c| − r
+        d = rest[0] - c
+        length = float(np.linalg.norm(d))
+        e = d / length
+        return length - radius, -e, (np.eye(3) - np.outer(e, e)) / length
+    o, u = rest  # point-line: F = √f − r, f = d·d − (u·d)², d = c − o
+    d = c - o
+    a = float(u @ d)
+    s = float(np.sqrt(max(float(d @ d) - a * a, 0.0)))
+    f_d = 2.0 * (d - a * u)
+    f_dd = 2.0 * (np.eye(3) - np.outer(u, u))
+    return s - radius, f_d / (2.0 * s), f_dd / (2.0 * s) - np.outer(f_d, f_d) / (4.0 * s**3)
+
+
 def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
     r"""A rim against a face, a rounded point or a rounded line: ``φ(x) = min_θ F(x, θ)``, ``F``
     the point case (:data:`_RIM_CASES`) at the rim's point ``c(θ) = o + R (cos θ e1 + sin θ e2)``
@@ -500,21 +523,18 @@ def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArra
     correction is left out: the rim's point is then a vertex, exact to first order."""
     centre, e1, e2, *rest = (np.asarray(v, dtype=float) for v in x)
     base_case, ic = _RIM_CASES[model.case]
-    base = GapModel(base_case, [], model.radius)
     ring = model.ring
-    c3 = slice(3 * ic, 3 * ic + 3)
 
-    def at(theta: float) -> tuple[float, float, float, FloatArray, FloatArray, FloatArray]:
+    def at(theta: float) -> tuple[float, float, float]:
+        """``F``, ``F_θ`` and ``F_θθ`` at ``θ``."""
         cs, sn = np.cos(theta), np.sin(theta)
         radial = ring * (cs * e1 + sn * e2)
         tangent = ring * (cs * e2 - sn * e1)  # c'(θ); c''(θ) = −radial
-        value, g, h = gap_function(base, [*rest[:ic], centre + radial, *rest[ic:]])
-        f_t = float(g[ic] @ tangent)
-        f_tt = float(tangent @ h[c3, c3] @ tangent - g[ic] @ radial)
-        return value, f_t, f_tt, g, h, tangent
+        value, f_c, f_cc = _point_case(base_case, centre + radial, rest, model.radius)
+        return value, float(f_c @ tangent), float(tangent @ f_cc @ tangent - f_c @ radial)
 
     theta = model.angle
-    value, f_t, f_tt, g, h, tangent = at(theta)
+    value, f_t, f_tt = at(theta)
     for _ in range(_RIM_STEPS):
         step = -f_t / f_tt if f_tt > 0.0 else -np.copysign(_RIM_MAX_STEP, f_t)
         step = float(np.clip(step, -_RIM_MAX_STEP, _RIM_MAX_STEP))
@@ -523,10 +543,16 @@ def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArra
             step *= 0.5
             trial = at(theta + step)
         theta += step
-        value, f_t, f_tt, g, h, tangent = trial
+        value, f_t, f_tt = trial
         if abs(step) <= 1e-12:
             break
-    a, b = ring * np.cos(theta), ring * np.sin(theta)
+    cs, sn = np.cos(theta), np.sin(theta)
+    tangent = ring * (cs * e2 - sn * e1)
+    base = GapModel(base_case, [], model.radius)
+    c = centre + ring * (cs * e1 + sn * e2)
+    value, g, h = gap_function(base, [*rest[:ic], c, *rest[ic:]])
+    c3 = slice(3 * ic, 3 * ic + 3)
+    a, b = ring * cs, ring * sn
     kb = len(rest) + 1
     k = kb + 2
     eye = np.eye(3)
