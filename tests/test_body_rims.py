@@ -100,6 +100,20 @@ def test_a_rim_witness_is_a_circle_unless_the_rim_lies_flat() -> None:
     assert gap_model(rim, rim, p, 0.0, np.array([0.0, 0.0, 1.0]), p).case == "plane-point"
 
 
+def test_a_rim_lying_flat_on_a_face_is_every_rim_point_alike() -> None:
+    """``F_θθ = 0`` (the face normal to the rim's axis): the gap is the face's distance of the
+    rim's plane, its gradient that of any rim point, and no correction by ``1/F_θθ``."""
+    axis = np.array([0.0, 0.0, 1.0])
+    x = [np.array([0.0, 0.0, 0.002]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])]
+    x += [-axis, np.array([0.3, -0.2, 0.001])]
+    items = [_Item(0, v, p) for v, p in zip(x, [True, False, False, False, True], strict=True)]
+    model = GapModel("circle-plane", items, 0.0, ring=0.01, angle=0.4)
+    value, grad, hess = gap_function(model, x)
+    assert value == pytest.approx(-0.001, abs=1e-15)
+    assert np.all(np.isfinite(grad)) and np.all(np.isfinite(hess))
+    np.testing.assert_allclose(grad[0], -axis, atol=1e-15)  # ∂φ/∂(centre) = n
+
+
 # ------------------------------------------------------------------ against hpp-fcl
 def _distance(s1: Any, m1: pin.SE3, s2: Any, m2: pin.SE3) -> tuple[float, Any]:
     req = coal.DistanceRequest()
