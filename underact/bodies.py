@@ -29,6 +29,7 @@ stop (a real finger's links are shaped around the joint, which a box drawn for e
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -732,8 +733,18 @@ class BodyContacts:
             for k in group:
                 groups[k] = tuple(group)
         gdata = geometry.createData()
+        import coal
+
         for req in gdata.distanceRequests:  # witness points precise enough to name features
             req.enable_signed_distance = True
+            # each query from hpp-fcl's default start, not from the last query's answer: a
+            # cached guess (Pinocchio enables it) makes a pair's witness points, and so its
+            # features and row, depend on the queries before, which the SQP's iterates and a
+            # map's order change (measured: 8 of 9 failed held tripod problems converged alone)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # the deprecated flag is the one that is set
+                req.enable_cached_gjk_guess = False
+            req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
             req.gjk_tolerance = req.epa_tolerance = _QUERY_TOL
             req.gjk_max_iterations = req.epa_max_iterations = 1000
         objs = list(geometry.geometryObjects)
