@@ -414,3 +414,30 @@ def test_body_force_rates_match_re_solving() -> None:
         held = (eq.problem.bodies, eq.body_forces, node.dforce_dalpha)
         assert _lasting(held, i, -2.0 * f / r) == ()
         assert _lasting(held, i, 0.5 * f / r if r > 0 else -0.5 * f / r) == eq.problem.bodies
+
+
+def test_closing_that_overshoots_into_the_fingertips_meeting_backs_off(tmp_path: Any) -> None:
+    """The iHY pinch with weak proximal drive (4 mm proximal pulleys, 38 mN·m/rad springs: the
+    distal joints curl first) closing on a 25 mm cylinder: a Newton step of the closing
+    overshoots the object (the free hand does not see it) far enough that the fingertips meet
+    where the object is; halved, it reaches the pads' first contact with the fingertips 15 mm
+    apart. (It used to end in "the pads do not reach the object".)"""
+    from underact.grasping import close_on_object
+    from underact.hands import HANDS_DIR
+
+    text = (HANDS_DIR / "ihy" / "ihy-pinch.urdf").read_text(encoding="utf-8")
+    for finger in ("f1", "f2"):
+        old = f'<underact:pulley joint="{finger}_proximal" radius="0.009"/>'
+        assert old in text
+        text = text.replace(old, old.replace("0.009", "0.004"))
+    assert text.count('stiffness="0.044"') == 2
+    text = text.replace('stiffness="0.044"', 'stiffness="0.038"')
+    path = tmp_path / "weak-proximal.urdf"
+    path.write_text(text, encoding="utf-8")
+    grasp = underact.Grasp(
+        underact.load_hand(path), underact.parse_object("cylinder:diameter=25mm"), "rolling"
+    )
+    _, touch = close_on_object(grasp)
+    assert touch.converged and not touch.problem.bodies and touch.clearance > 0.01
+    eq = underact.initial_grasp(grasp).equilibrium
+    assert eq.converged and eq.clearance > 0.0

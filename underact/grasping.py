@@ -125,6 +125,10 @@ def _gaps(grasp: Grasp, q: FloatArray) -> FloatArray:
     return np.array([c.gap(state) for c in grasp.contacts])
 
 
+#: Halvings of a closing step that overshoots the object into a body contact.
+OVERSHOOT_HALVINGS = 12
+
+
 def close_on_object(
     grasp: Grasp,
     *,
@@ -170,8 +174,17 @@ def close_on_object(
             longest = float(np.max(np.abs(step) / step_limit))
             if longest > 1.0:
                 step /= longest
-            alpha = alpha + step
-            eq = free_hand_equilibrium(grasp, alpha, eq.q, settings)
+            moved = free_hand_equilibrium(grasp, alpha + step, eq.q, settings)
+            for _ in range(OVERSHOOT_HALVINGS):
+                # a step past the object in which hand bodies meet (the free hand does not see
+                # the object: its fingertips can meet where the object is) is halved, so that
+                # the pads reach the object before the bodies press on each other
+                met = set(moved.problem.bodies) - set(eq.problem.bodies)
+                if not (met and np.min(_gaps(grasp, moved.q)) < -tol):
+                    break
+                step = 0.5 * step
+                moved = free_hand_equilibrium(grasp, alpha + step, eq.q, settings)
+            alpha, eq = alpha + step, moved
             gaps = _gaps(grasp, eq.q)
     except EquilibriumNotFound as failed:  # the free hand cannot close that far
         raise _not_reaching(
