@@ -59,13 +59,18 @@ def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
             else ""
         )
     )
-    if ig.get("gave_way") is not None:
+    gw = ig.get("gave_way")
+    if gw is not None:
+        su = ig.get("squeeze_unit", L)
         out.print(
-            f"  the grasp lost its stability at a squeeze of "
-            f"{fmt(ig['gave_way'], ig.get('squeeze_unit', L))} (the smallest eigenvalue of its "
-            "reduced stiffness fell to zero) and gave way along its softest mode: pressed "
-            "together, the fingertips buckled sideways. The grasp below is past the buckling, "
-            "on one side; a mirror-symmetric hand can give way to either side"
+            "  the grasp lost its stability between a squeeze of "
+            f"{fmt(gw['squeeze_before'], su)} and {fmt(gw['squeeze_after'], su)}: the smallest "
+            f"eigenvalue of its reduced stiffness ZᵀSZ fell to {gw['smallest_eigenvalue']:.3g} "
+            f"N·m/rad (mixed units) and reaches zero at about {fmt(gw['zero_at'], su)}; the "
+            "squeeze went on along its softest mode"
+            + (" (the bodies pressed together gave way sideways)" if gw["body_contact"] else "")
+            + ". The grasp below is past it, on one side; a mirror-symmetric hand can give way "
+            "to either side"
         )
     if not eq["converged"]:
         _print_failed(out, eq, ig, L, verbose)

@@ -310,6 +310,8 @@ def workspace_section() -> list[str]:
     touching = underact.Grasp(hand, underact.parse_object("cylinder:diameter=20mm"), "rolling")
     meet = where_tips_meet(touching)
     deep = initial_grasp(touching, squeeze=0.002, require=False)
+    gave = deep.gave_way
+    assert gave is not None, "the 20 mm pinch's fingertips no longer buckle: reword the page"
     turned = abs(float(deep.equilibrium.q[touching.object_q][2]))
     b_root = initial_grasp(touching, squeeze=BODIES_SQUEEZE).equilibrium
     bs = map_manifold(touching, b_root, step=MAP_STEP, alpha_range=(-0.02, 0.02)).summary()
@@ -338,12 +340,13 @@ def workspace_section() -> list[str]:
         f" {summary['nodes']['stable'] - crossing} are physically possible. This map is the"
         " pads-only mechanics of the paper's model (`--bodies ignore`). With body contacts (the"
         f" default) the fingertips meet at a squeeze of about {meet * 1e3:.2g} mm. Pressed"
-        " together, they hold the symmetric grasp up to"
-        f" {(deep.gave_way or float('nan')) * 1e3:.3g} mm, where the smallest eigenvalue of its"
-        " reduced stiffness reaches zero; then they buckle: one fingertip slides over the other"
+        " together, they hold the symmetric grasp up to a squeeze of"
+        f" {gave.squeeze_before * 1e3:.4g} mm, where the smallest eigenvalue of its reduced"
+        f" stiffness has fallen to {gave.eigenvalue:.2g} N·m/rad (mixed units) and is falling"
+        f" to zero; by {gave.squeeze_after * 1e3:.4g} mm they have buckled: one fingertip slides over the other"
         f" and the object turns, by {turned:.2g} rad at {deep.squeeze_reached * 1e3:.2g} mm, to"
         " one side or the other (the two mirror images are equilibria alike; the squeeze"
-        " continuation takes the side of the softest mode's largest component, a real hand's"
+        " continuation takes the side that turns the object positively, a real hand's"
         " imperfections choose it);"
         f" from a {BODIES_SQUEEZE * 1e3:g} mm squeeze the map has {bs['nodes']['stable']} stable"
         f" grasps of {bs['nodes']['visited']} nodes, {bs['nodes']['with_body_contacts']} of them"

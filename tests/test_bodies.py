@@ -311,7 +311,10 @@ def test_fingertips_squeezed_together_buckle_to_either_side() -> None:
     assert start.squeeze_reached == pytest.approx(0.002)
     # the continuation went on past the loss of stability along the softest mode, where the
     # pressed fingertips' symmetric grasp stops being stable (between 1.6 and 1.61 mm)
-    assert start.gave_way is not None and 0.0016 < start.gave_way < 0.00161
+    gave = start.gave_way
+    assert gave is not None and gave.body_contact
+    assert 0.0016 < gave.squeeze_before < gave.zero_at < gave.squeeze_after < 0.00162
+    assert 0.0 < gave.eigenvalue < 0.03  # N·m/rad, falling (0.039 with the tips apart)
     before = underact.initial_grasp(grasp, squeeze=0.0016).equilibrium
     assert before.problem.bodies and abs(before.q[grasp.object_q][2]) < 1e-9  # not turned
     assert judge(before).margin > 0.0
@@ -441,3 +444,66 @@ def test_closing_that_overshoots_into_the_fingertips_meeting_backs_off(tmp_path:
     assert touch.converged and not touch.problem.bodies and touch.clearance > 0.01
     eq = underact.initial_grasp(grasp).equilibrium
     assert eq.converged and eq.clearance > 0.0
+
+
+def test_a_squeeze_that_stays_stable_or_locks_does_not_give_way() -> None:
+    """No branch switch where the stability does not run out: the paper's 25 mm pinch, and
+    the pin-jointed pinch on 20 mm, whose fingertips lock (their row dependent on the others,
+    its smallest eigenvalue far from zero) and stop the squeeze at 1.57 mm, as the report says.
+    The report's JSON carries what is known (``gave_way`` null)."""
+    paper = underact.initial_grasp(_pinch("ihy-pinch", "contact"))
+    assert paper.gave_way is None
+    data = underact.build_report(_pinch("ihy-pinch", "contact")).to_dict()
+    assert data["initial_grasp"]["gave_way"] is None
+    locked = _pinch("ihy-pinch-simple", "contact", "cylinder:diameter=20mm")
+    with pytest.raises(underact.grasping.SqueezeNotReached) as caught:
+        underact.initial_grasp(locked, squeeze=0.002)
+    assert 0.00155 < caught.value.squeeze_reached < 0.00158
+
+
+def test_answers_of_hpp_fcl_that_are_no_distance_count_as_through(
+    pinch_in_contact: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Deep through each other, hpp-fcl's EPA can give witness points at ±10³⁰⁸ m (finite): such
+    an answer is no distance (NaN), which the active set takes as interpenetrating (−inf) so
+    that the judge cannot keep the node."""
+    from underact.bodies import BodyContacts
+    from underact.equilibrium.unilateral import _gaps
+
+    grasp, eq = pinch_in_contact
+    bodies = grasp.bodies
+    k = 12
+    original = BodyContacts._plausible
+
+    def implausible(self: Any, pair: int, out: Any) -> bool:
+        return False if pair == k else original(self, pair, out)
+
+    # a pair touching: its answer is checked, and found to be no distance
+    d = bodies.distances(grasp.to_pinocchio(eq.q))
+    far = [int(j) for j in np.flatnonzero(d.gap > 0)]
+    assert (
+        k in far
+        and original(bodies, k, (1e-3, np.full(3, 1e308), d.point_b[k], d.normal[k])) is True
+    )
+    assert original(bodies, k, (-1e-3, np.full(3, 1e308), d.point_b[k], d.normal[k])) is False
+    monkeypatch.setattr(BodyContacts, "_plausible", implausible)
+    gap, *_ = bodies._query(k)
+    assert np.isnan(gap)
+    monkeypatch.setattr(
+        BodyContacts, "gaps", lambda self, q: np.where(np.arange(len(self.pairs)) == k, np.nan, 1.0)
+    )
+    assert _gaps(eq.problem, eq.q)[k] == -np.inf
+
+
+def test_dependent_contradictory_linearised_rows_fail_at_once() -> None:
+    """Two rows asking d₀ = 0 and d₀ = 1 (dependent, contradicting each other): no QP is handed
+    to ProxSuite; the failure says why and is no limit's."""
+    from underact.equilibrium import SolverSettings
+    from underact.equilibrium.qp import proxsuite_step
+
+    W = np.eye(2)
+    J = np.array([[1.0, 0.0], [2.0, 0.0]])
+    c = np.array([0.0, -1.0])
+    step = proxsuite_step(W, np.zeros(2), J, c, np.full(2, -1.0), np.full(2, 1.0), SolverSettings())
+    assert not step.solved and not step.infeasible
+    assert "dependent and contradict" in step.failure

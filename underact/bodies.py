@@ -777,14 +777,18 @@ class BodyContacts:
 
     def gaps(self, q_pin: FloatArray) -> FloatArray:
         """Signed distance [m] of every pair, ``(P,)`` or ``(B, P)`` for a batch (a loop over the
-        batch calling hpp-fcl)."""
+        batch calling hpp-fcl); NaN for a pair whose answer is no distance (:meth:`_query`)."""
         q_pin = np.asarray(q_pin)
         if q_pin.ndim > 1:
             return np.array([self.gaps(row) for row in q_pin]).reshape(len(q_pin), len(self.pairs))
         pin.computeDistances(self.model, self._data, self.geometry, self._geometry_data, q_pin)
-        gaps = np.array([r.min_distance for r in self._geometry_data.distanceResults])
-        for k in np.flatnonzero(~np.isfinite(gaps)).tolist():
-            gaps[k] = self._query(k)[0]
+        results = self._geometry_data.distanceResults
+        gaps = np.array([r.min_distance for r in results])
+        for k in np.flatnonzero(~(gaps > 0.0)).tolist():  # through, touching, or no number
+            r = results[k]
+            answer = (float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
+            if not self._plausible(k, answer):
+                gaps[k] = self._query(k)[0]  # again, and NaN if still no distance
         return gaps
 
     def pair_geometry(self, k: int, d: Distances, *, world: bool = False) -> PairGeometry:

@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from dataclasses import replace as dc_replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,9 +57,9 @@ class InitialGrasp:
         reached: The equilibrium at ``squeeze_reached`` (the first-contact one if none).
         closing: Per tendon, the sign (±1) of the input change that closes the hand
             (:func:`closing_directions`; −1, shortening, for the usual tendon).
-        gave_way: The squeeze [m, or rad] at which the grasp lost its stability and the
-            continuation went on along its softest mode (a buckling: fingertips pressed
-            together give way sideways; :func:`initial_grasp`), ``None`` where it did not.
+        gave_way: Where the grasp lost its stability and the continuation went on along its
+            softest mode (:class:`GaveWay`; fingertips pressed together buckle sideways),
+            ``None`` where it did not.
     """
 
     alpha_touch: FloatArray
@@ -72,7 +71,28 @@ class InitialGrasp:
     squeeze_reached: float
     reached: Equilibrium
     closing: FloatArray = field(default_factory=lambda: np.zeros(0))
-    gave_way: float | None = None
+    gave_way: GaveWay | None = None
+
+
+@dataclass(frozen=True)
+class GaveWay:
+    """Where the squeeze continuation went on past a loss of stability (:func:`initial_grasp`).
+
+    Attributes:
+        squeeze_before: The last squeeze [m, or rad] on the branch followed until then.
+        squeeze_after: The first squeeze on the branch past it (found along the softest mode).
+        eigenvalue: The smallest eigenvalue of ``Zᵀ S Z`` at ``squeeze_before`` [N·m/rad,
+            mixed units], falling.
+        zero_at: The squeeze at which it reaches zero, extrapolated from the last two steps.
+        body_contact: Whether a body contact was held there (fingertips pressed together
+            buckle sideways).
+    """
+
+    squeeze_before: float
+    squeeze_after: float
+    eigenvalue: float
+    zero_at: float
+    body_contact: bool
 
 
 class SqueezeNotReached(EquilibriumNotFound):
@@ -359,40 +379,33 @@ def initial_grasp(
     grasp.set_references(q)
     touch_q = q.copy()
     result = reached = before = touch
-    done, step = 0.0, squeeze / steps
-    base = settings or SolverSettings()
-    # a step that the SQP does not finish soon is halved rather than pursued (near a loss of
-    # stability it would take its 100 iterations)
-    stepping = dc_replace(base, max_iterations=min(base.max_iterations, CONTINUATION_ITERATIONS))
-    gave_way: float | None = None
+    done, done_before, step = 0.0, 0.0, squeeze / steps
+    shortest = squeeze / (steps * 64)
+    gave_way: GaveWay | None = None
     while done < squeeze * (1 - 1e-12):
         step = min(step, squeeze - done)
         alpha = alpha_touch + closing * (done + step)
-        problem = build_equilibrium(grasp, alpha, guess=q, settings=stepping)
-        result = solve_equilibrium(problem)
-        shortest = squeeze / (steps * 64)
-        new_contact = bool(set(result.problem.bodies) - set(reached.problem.bodies))
-        if result.converged and not (new_contact and step > shortest):
-            done += step
+        result = solve_equilibrium(build_equilibrium(grasp, alpha, guess=q, settings=settings))
+        if result.converged and not (_new_contact(grasp, reached, result) and step > shortest):
+            done_before, done = done, done + step
             q, before, reached = result.q, reached, result
             step *= 1.5
             continue
-        collapsing = (
-            not result.converged
-            and gave_way is None
-            and reached is not touch
-            and before is not touch
-            and _losing_stability(before, reached)
-        )
-        if step > shortest and not collapsing:  # a smaller step (or a contact located)
-            step *= 0.25
-            continue
-        if gave_way is None and reached is not touch:
-            past = _give_way(grasp, reached, alpha, settings)
-            if past is not None:  # on past the loss of stability, along the branch found
-                gave_way, done, q, reached, result = done, done + step, past.q, past, past
+        if not result.converged and gave_way is None and before is not touch:
+            crossing = _stability_crossing((done_before, before), (done, reached), done + step)
+            past = None if crossing is None else _give_way(grasp, reached, alpha, settings)
+            if crossing is not None and past is not None:  # on along the branch past it
+                eigenvalue, zero_at = crossing
+                gave_way = GaveWay(
+                    done, done + step, eigenvalue, zero_at, bool(reached.problem.bodies)
+                )
+                done_before, done = done, done + step
+                q, before, reached, result = past.q, reached, past, past
                 step *= 1.5
                 continue
+        if step > shortest:  # adaptive continuation: a smaller step (or a contact located)
+            step *= 0.25
+            continue
         if require:
             causes = physical_causes(
                 grasp, result.q, squeeze_reached=done or None, held=result.problem.bodies
@@ -400,14 +413,6 @@ def initial_grasp(
             raise SqueezeNotReached(result, squeeze, done, causes)
         break
 
-    def unstepped(eq: Equilibrium) -> Equilibrium:
-        """``eq`` as solved with the caller's settings: a step that converged within the cap
-        takes the same iterations under any larger one."""
-        if eq.converged and eq.problem.settings is stepping:
-            return dc_replace(eq, problem=dc_replace(eq.problem, settings=base))
-        return eq
-
-    result, reached = unstepped(result), unstepped(reached)
     return InitialGrasp(
         alpha_touch,
         alpha_touch + closing * squeeze,
@@ -422,25 +427,42 @@ def initial_grasp(
     )
 
 
-#: SQP iterations a continuation step of :func:`initial_grasp` may take before it is halved.
-CONTINUATION_ITERATIONS = 30
-
-#: How far [rad, m: the largest coordinate change] :func:`initial_grasp` sets the guess off a
-#: grasp that lost its stability, along its softest mode: the larger first (past a buckling
-#: the branch grows fast, 0.07 rad of object rotation 5 µm of squeeze past the iHY pinch's),
-#: then the smaller.
+#: How far :func:`initial_grasp` sets the guess off a grasp that lost its stability, along its
+#: softest mode: the largest coordinate change [rad, or object radii for a length], the larger
+#: first (past a buckling the branch grows fast: 0.07 rad of object rotation 5 µm of squeeze
+#: past the iHY pinch's), then the smaller.
 GIVE_WAY_STEPS = (0.1, 0.01)
 
 
-def _losing_stability(before: Equilibrium, reached: Equilibrium) -> bool:
-    """Whether the smallest eigenvalue of the reduced stiffness fell by more than half from
-    ``before`` to ``reached``, the last two equilibria of the continuation: a failure right
-    after is a loss of stability, not a step too long."""
+def _new_contact(grasp: Grasp, reached: Equilibrium, result: Equilibrium) -> bool:
+    """Whether ``result`` holds a body contact (two bodies: a group of pairs) that ``reached``
+    does not."""
+    bodies = grasp.bodies
+    if bodies is None or not result.problem.bodies:
+        return False
+    held = {bodies.groups[k] for k in reached.problem.bodies}
+    return any(bodies.groups[k] not in held for k in result.problem.bodies)
+
+
+def _stability_crossing(
+    before: tuple[float, Equilibrium], reached: tuple[float, Equilibrium], target: float
+) -> tuple[float, float] | None:
+    """``(λ, s₀)`` where the smallest eigenvalue ``λ`` of the reduced stiffness ``Zᵀ S Z``,
+    falling from the continuation's last but one equilibrium to its last (each with its
+    squeeze ``s``), extrapolates linearly to zero at ``s₀`` before the squeeze ``target`` of
+    the step that failed: a loss of stability, not a step too long (``λ`` the last one's);
+    ``None`` otherwise."""
     from underact.analysis.stability import stability_core
 
-    core = stability_core([before, reached])
-    first, last = core.smallest_eigenvalue.tolist()
-    return bool(core.independent.all()) and 0.0 < last < 0.5 * first
+    (s_b, eq_b), (s_r, eq_r) = before, reached
+    if not s_r > s_b:
+        return None
+    core = stability_core([eq_b, eq_r])
+    lam_b, lam_r = core.smallest_eigenvalue.tolist()
+    if not (core.independent.all() and 0.0 < lam_r < lam_b):
+        return None
+    zero_at = s_r + lam_r * (s_r - s_b) / (lam_b - lam_r)
+    return (lam_r, zero_at) if zero_at <= target else None
 
 
 def _give_way(
@@ -453,8 +475,9 @@ def _give_way(
     squeeze lies off the path the continuation followed, and a guess on that path sits on a
     saddle that the SQP leaves too slowly. The guess is set off along the softest mode
     ``Z v`` (``v`` the eigenvector of the smallest eigenvalue) by each of
-    :data:`GIVE_WAY_STEPS`, first the way of its largest component, then the other, as
-    continuation methods switch branches at a bifurcation (which way a real hand gives way
+    :data:`GIVE_WAY_STEPS`, one way then the other, as continuation methods switch branches at
+    a bifurcation: first the way that turns the object positively (where the mode turns it
+    noticeably), else the way of its largest component (which way a real hand gives way
     depends on its imperfections)."""
     from underact.analysis.stability import stability_core
 
@@ -463,7 +486,18 @@ def _give_way(
         return None
     _, vectors = np.linalg.eigh(core.reduced[0])
     mode = core.null_basis[0] @ vectors[:, 0]
-    mode /= float(mode[int(np.argmax(np.abs(mode)))])  # its largest component +1
+    # lengths measured in object radii, so that its largest component is +1 rad or +1 radius
+    scale = np.array([grasp.obj.radius if c.unit == "length" else 1.0 for c in grasp.coordinates])
+    weighted = mode / scale
+    # the way the object turns, where it turns (the same side for every squeeze of a hand),
+    # else the way of the largest component
+    turns = [
+        i for i, c in enumerate(grasp.coordinates) if c.group == "object" and c.unit == "angle"
+    ]
+    largest = int(np.argmax(np.abs(weighted)))
+    turn = max(turns, key=lambda i: abs(weighted[i]), default=largest)
+    lead = turn if abs(weighted[turn]) >= 0.1 * abs(weighted[largest]) else largest
+    mode *= float(np.sign(weighted[lead])) / float(np.max(np.abs(weighted)))
     for size in GIVE_WAY_STEPS:
         for sign in (1.0, -1.0):
             guess = grasp.integrate(reached.q, sign * size * mode)

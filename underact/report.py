@@ -128,8 +128,14 @@ class Report:
                 "squeeze": conv(self.initial.squeeze, squeeze_unit),
                 "squeeze_reached": conv(self.initial.squeeze_reached, squeeze_unit),
                 "gave_way": None
-                if self.initial.gave_way is None
-                else conv(self.initial.gave_way, squeeze_unit),
+                if (gw := self.initial.gave_way) is None
+                else {
+                    "squeeze_before": conv(gw.squeeze_before, squeeze_unit),
+                    "squeeze_after": conv(gw.squeeze_after, squeeze_unit),
+                    "smallest_eigenvalue": gw.eigenvalue,
+                    "zero_at": conv(gw.zero_at, squeeze_unit),
+                    "body_contact": gw.body_contact,
+                },
                 "alpha_touch": [
                     conv(a, u) for a, u in zip(self.initial.alpha_touch, alpha_units, strict=True)
                 ],

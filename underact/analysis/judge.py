@@ -77,8 +77,9 @@ class NodeResult:
         margin: Smallest eigenvalue of ``Zᵀ S Z``.
         min_normal: Weakest contact normal force [N].
         dq_dalpha: ``∂q/∂α`` (12) at a kept node, for the next nodes' warm start.
-        dforce_dalpha: ``∂f/∂α`` (k, n_tendons) of the body pairs held (``f = −ν``, from the
-            same system) at a kept node: whether a contact lasts into the next nodes.
+        dforce_dalpha: ``∂f/∂α`` (k, n_tendons) of the body pairs held [N/m, or N/rad for an
+            angle input] (``f = −ν``, from the same system) at a kept node: whether a contact
+            lasts into the next nodes.
         clearance: Smallest distance between fingers [m] (NaN without collision geometry);
             with body contacts, the smallest gap of every body pair.
         body_contacts: How many body contacts the equilibrium holds.

@@ -27,10 +27,10 @@ from underact.kinematics import KinematicState
 FloatArray = NDArray[np.float64]
 #: Body pairs held other than a problem's own: one tuple for every row, or one per row of a
 #: batch state (``None``: the problem's :attr:`~EquilibriumProblem.bodies`).
-Held = tuple[int, ...] | Sequence[tuple[int, ...]] | None
+Held = tuple[int, ...] | list[tuple[int, ...]] | None
 
 
-def _memo_key(held: tuple[int, ...] | Sequence[tuple[int, ...]]) -> tuple[Any, ...]:
+def _memo_key(held: tuple[int, ...] | list[tuple[int, ...]]) -> tuple[Any, ...]:
     """The state-memo key of the body rows of ``held``."""
     return ("underact.bodies", held if isinstance(held, tuple) else tuple(held))
 

@@ -240,7 +240,7 @@ def proxsuite_step(
             "QP step not solved (infeasible: the linearised constraints are dependent and "
             f"contradict each other, least violation {unmet:.3g} without limits)"
         )
-        return _Single(False, np.zeros(n), np.zeros(m), np.zeros(n), 1.0, failure, True)
+        return _Single(False, np.zeros(n), np.zeros(m), np.zeros(n), 1.0, failure, False)
     res, tau = _solve_qp(W, g, J, c, lo, hi, s)
     if res.info.status != proxqp.PROXQP_SOLVED:
         gap = _box_infeasibility(J, c, lo, hi)

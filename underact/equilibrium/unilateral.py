@@ -21,9 +21,10 @@ are held is settled here, the outer loop of an active-set method:
    hardest leaves and the problem is solved again from the solution;
 4. until neither happens, an active set repeats, or :data:`MAX_ROUNDS` rounds.
 
-Each round solves the problems still open together (:func:`~underact.equilibrium.sqp.solve_batches`
-groups those with the same pairs held). Every result carries the smallest gap of all pairs
-(``clearance``); one that penetrates is judged ``collision`` (:mod:`underact.analysis.judge`).
+Each round solves the problems still open together
+(:func:`~underact.equilibrium.sqp.solve_batches` groups those holding as many pairs; each row
+evaluates its own). Every result carries the smallest gap of all pairs (``clearance``); one
+that penetrates is judged ``collision`` (:mod:`underact.analysis.judge`).
 """
 
 from __future__ import annotations
@@ -175,11 +176,15 @@ def _first_to_touch(
 
 
 def _gaps(problem: EquilibriumProblem, q: np.ndarray) -> np.ndarray:
-    """The gap [m] of every body pair at ``q``; a free hand (no contacts imposed) leaves the
-    object's pairs out (``inf``): the object is held where it is, not touched."""
+    """The gap [m] of every body pair at ``q`` (``−inf`` for one without a distance); a free
+    hand (no contacts imposed) leaves the object's pairs out (``inf``): the object is held
+    where it is, not touched."""
     bodies = problem.grasp.bodies
     assert bodies is not None
     gaps = bodies.gaps(problem.grasp.to_pinocchio(q))
+    # a pair without a distance (hpp-fcl's answer was none: shapes deep through each other)
+    # counts as through each other
+    gaps = np.where(np.isnan(gaps), -np.inf, gaps)
     if not problem.use_contacts:
         gaps = np.where(bodies.object_mask, np.inf, gaps)
     return gaps
