@@ -349,9 +349,11 @@ def test_steps_of_rows_with_numbers_that_are_not_finite_fail_alone() -> None:
     np.testing.assert_allclose(steps.d[0], [-0.5, 0.5], atol=1e-14)  # min ½|d|² + d₀, d₀ + d₁ = 0
 
 
-def test_problems_holding_other_pairs_share_a_batch() -> None:
-    """Two problems holding different body pairs (the buckled pinch and its mirror image, each
-    starting a little off its equilibrium) solved as one batch give what each gives alone."""
+def test_problems_holding_other_pairs_share_a_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Problems holding different body pairs (the buckled pinch and its mirror image, each
+    starting a little off its equilibrium, and the symmetric pressed grasp at its own, which
+    stops first) solved as one batch give what each gives alone, with a batch state and with
+    one state per row."""
     from dataclasses import replace
 
     from underact.equilibrium.sqp import solve_batches, solve_single
@@ -374,16 +376,25 @@ def test_problems_holding_other_pairs_share_a_batch() -> None:
     assert mirrored.converged and mirrored.problem.bodies != eq.problem.bodies
     off = np.zeros(grasp.nv)
     off[: grasp.n_theta] = 1e-3
+    # the symmetric grasp pressing its fingertips together, at its own equilibrium: it stops at
+    # iteration 0, the others go on without it
+    pressed = underact.initial_grasp(grasp, squeeze=0.0016).equilibrium
+    assert pressed.problem.bodies and pressed.problem.bodies != eq.problem.bodies
     problems = [
         replace(r.problem, guess=grasp.integrate(r.q, off), alpha=r.problem.alpha + 1e-4)
         for r in (eq, mirrored)
     ]
-    together = solve_batches(problems)
-    for p, r in zip(problems, together, strict=True):
-        alone = solve_single(p)
-        assert r.converged and alone.converged and r.problem.bodies == p.bodies
-        np.testing.assert_allclose(r.q, alone.q, atol=1e-12)
-        np.testing.assert_allclose(r.body_multipliers, alone.body_multipliers, rtol=1e-9)
+    problems.insert(1, replace(pressed.problem, guess=pressed.q))
+    for batched in (True, False):  # one batch state, or one state per row
+        if not batched:
+            monkeypatch.setattr(type(grasp), "batched", property(lambda self: False))
+        together = solve_batches(problems)
+        assert together[1].iterations == 0
+        for p, r in zip(problems, together, strict=True):
+            alone = solve_single(p)
+            assert r.converged and alone.converged and r.problem.bodies == p.bodies
+            np.testing.assert_allclose(r.q, alone.q, atol=1e-12)
+            np.testing.assert_allclose(r.body_multipliers, alone.body_multipliers, rtol=1e-9)
 
 
 def test_body_force_rates_match_re_solving() -> None:
