@@ -380,9 +380,9 @@ def _populate_scene(
 
 
 def body_contact_points(grasp: Grasp, q: ArrayLike) -> list[tuple[str, FloatArray]]:
-    """The body pairs touching at ``q`` (gap ≤ :data:`BODY_CONTACT_GAP`), each with its contact
-    point: the midpoint of hpp-fcl's witness points [m, palm frame]; none with
-    ``bodies="ignore"``."""
+    """The body contacts at ``q`` (gap ≤ :data:`BODY_CONTACT_GAP`; of two bodies, the pair of
+    their closest shapes), each with its contact point: the midpoint of hpp-fcl's witness
+    points [m, palm frame]; none with ``bodies="ignore"``."""
     bodies = grasp.bodies
     if bodies is None:
         return []
@@ -390,16 +390,18 @@ def body_contact_points(grasp: Grasp, q: ArrayLike) -> list[tuple[str, FloatArra
 
 
 def _touching(grasp: Grasp, q: ArrayLike) -> dict[int, FloatArray]:
-    """Index (in ``grasp.bodies.pairs``) → contact point [m, palm frame] of every body pair
-    touching at ``q``, in pair order (see :func:`body_contact_points`)."""
+    """Index (in ``grasp.bodies.pairs``) → contact point [m, palm frame] of every body contact
+    at ``q`` (two bodies touching: the pair of their closest shapes), in pair order (see
+    :func:`body_contact_points`)."""
     bodies = grasp.bodies
     if bodies is None:
         return {}
     d = bodies.distances(grasp.to_pinocchio(np.asarray(q, dtype=float)))
-    return {
-        k: 0.5 * (d.point_a[k] + d.point_b[k])
-        for k in np.flatnonzero(d.gap <= BODY_CONTACT_GAP).tolist()
-    }
+    near = np.flatnonzero(d.gap <= BODY_CONTACT_GAP).tolist()
+    # one contact per two bodies (their closest shapes: a seam of a box and its rounded tip
+    # touches with both), as the equilibrium holds it
+    closest = sorted(set(bodies.touching(near, d.gap)))
+    return {k: 0.5 * (d.point_a[k] + d.point_b[k]) for k in closest}
 
 
 def _contact_track(contacts: list[dict[int, FloatArray]], pair: int) -> list[FloatArray]:
