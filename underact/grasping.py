@@ -449,9 +449,9 @@ def _stability_crossing(
 ) -> tuple[float, float] | None:
     """``(λ, s₀)`` where the smallest eigenvalue ``λ`` of the reduced stiffness ``Zᵀ S Z``,
     falling from the continuation's last but one equilibrium to its last (each with its
-    squeeze ``s``), extrapolates linearly to zero at ``s₀`` before the squeeze ``target`` of
-    the step that failed: a loss of stability, not a step too long (``λ`` the last one's);
-    ``None`` otherwise."""
+    squeeze ``s``), extrapolates linearly to zero at ``s₀`` within :data:`CROSSING_STEPS`
+    steps the size of the one that failed (to ``target``): a loss of stability, not a step too
+    long (``λ`` the last one's); ``None`` otherwise."""
     from underact.analysis.stability import stability_core
 
     (s_b, eq_b), (s_r, eq_r) = before, reached
@@ -462,7 +462,16 @@ def _stability_crossing(
     if not (core.independent.all() and 0.0 < lam_r < lam_b):
         return None
     zero_at = s_r + lam_r * (s_r - s_b) / (lam_b - lam_r)
-    return (lam_r, zero_at) if zero_at <= target else None
+    # a fall that steepens (as toward a fold) reaches zero sooner than its chord says
+    reach = s_r + CROSSING_STEPS * (target - s_r)
+    return (lam_r, zero_at) if zero_at <= reach else None
+
+
+#: How many steps the size of the failed one the extrapolated zero of the smallest eigenvalue
+#: may lie beyond the last equilibrium for :func:`initial_grasp` to take the failure as a loss
+#: of stability (measured: the iHY pinch with 134 mN·m/rad proximal springs falls from 0.039 to
+#: 0.025 N·m/rad in 5 µm of squeeze and fails 7 µm on, its chord's zero 9 µm on).
+CROSSING_STEPS = 3.0
 
 
 def _give_way(
