@@ -283,6 +283,13 @@ def test_one_contact_per_two_bodies_held_on_the_closest_shape(pinch_in_contact: 
         assert abs(g[0] - gaps[list(bodies.groups[k])].min()) < 1e-8
 
 
+@pytest.fixture(scope="module")
+def buckled_pinch() -> Any:
+    """The 20 mm pinch squeezed 2 mm: its fingertips pressed together and buckled."""
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    return grasp, underact.initial_grasp(grasp, squeeze=0.002)
+
+
 def _mirror(grasp: Any, q: np.ndarray) -> np.ndarray:
     """The pinch's configuration mirrored in its symmetry plane: the fingers (and their pads'
     contact coordinates) swapped, the object's x and ψ negated."""
@@ -297,7 +304,7 @@ def _mirror(grasp: Any, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def test_fingertips_squeezed_together_buckle_to_either_side() -> None:
+def test_fingertips_squeezed_together_buckle_to_either_side(buckled_pinch: Any) -> None:
     """The 20 mm pinch squeezed 2 mm: its fingertips meet at about 1.6 mm and, pressed on, one
     slides over the other and the object turns. That equilibrium holds one body contact
     (pushing, no interpenetration), and its mirror image is an equilibrium alike: solved from
@@ -305,8 +312,7 @@ def test_fingertips_squeezed_together_buckle_to_either_side() -> None:
     from underact.analysis.judge import judge
     from underact.equilibrium import build_equilibrium, solve_equilibrium
 
-    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
-    start = underact.initial_grasp(grasp, squeeze=0.002)
+    grasp, start = buckled_pinch
     eq = start.equilibrium
     assert start.squeeze_reached == pytest.approx(0.002)
     # the continuation went on past the loss of stability along the softest mode, where the
@@ -349,7 +355,9 @@ def test_steps_of_rows_with_numbers_that_are_not_finite_fail_alone() -> None:
     np.testing.assert_allclose(steps.d[0], [-0.5, 0.5], atol=1e-14)  # min ½|d|² + d₀, d₀ + d₁ = 0
 
 
-def test_problems_holding_other_pairs_share_a_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_problems_holding_other_pairs_share_a_batch(
+    buckled_pinch: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Problems holding different body pairs (the buckled pinch and its mirror image, each
     starting a little off its equilibrium, and the symmetric pressed grasp at its own, which
     stops first) solved as one batch give what each gives alone, with a batch state and with
@@ -358,8 +366,7 @@ def test_problems_holding_other_pairs_share_a_batch(monkeypatch: pytest.MonkeyPa
 
     from underact.equilibrium.sqp import solve_batches, solve_single
 
-    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
-    start = underact.initial_grasp(grasp, squeeze=0.002)
+    grasp, start = buckled_pinch
     eq = start.equilibrium
     mirrored = solve_single(
         replace(

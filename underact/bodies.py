@@ -64,6 +64,8 @@ _QUERY_TOL = 1e-10
 #: How far [m] outside its shape's bounding sphere a witness point may lie (hpp-fcl's
 #: tolerance) and still be one.
 _WITNESS_SLACK = 1e-6
+#: EPA iterations of a query (hpp-fcl's penetration depth; see :meth:`BodyContacts.of`).
+_EPA_ITERATIONS = 128
 #: A normal component below this does not put a witness on a face.
 _NORMAL_TOL = 1e-6
 #: A witness on a cylinder's rim is taken on the rim (a circle) where the normal's component
@@ -746,7 +748,11 @@ class BodyContacts:
                 req.enable_cached_gjk_guess = False
             req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
             req.gjk_tolerance = req.epa_tolerance = _QUERY_TOL
-            req.gjk_max_iterations = req.epa_max_iterations = 1000
+            # EPA (shapes through each other) from the default start can take its 1000
+            # iterations at this tolerance on curved shapes deep through, where its answer only
+            # says that they are (the tripod's 25 mm squeeze took 21 s, 2.7 s so; the maps of
+            # make bench are the same to the last node)
+            req.gjk_max_iterations, req.epa_max_iterations = 1000, _EPA_ITERATIONS
         objs = list(geometry.geometryObjects)
         return cls(
             pairs,
