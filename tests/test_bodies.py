@@ -525,3 +525,29 @@ def test_dependent_contradictory_linearised_rows_fail_at_once() -> None:
     step = proxsuite_step(W, np.zeros(2), J, c, np.full(2, -1.0), np.full(2, 1.0), SolverSettings())
     assert not step.solved and not step.infeasible
     assert "dependent and contradict" in step.failure
+
+
+def test_the_tripods_squeeze_stop_does_not_depend_on_the_process() -> None:
+    """Three fingertip pairs meeting at once (the tripod on a 25 mm sphere) stop its squeeze at
+    the same squeeze, bit for bit, in processes of different hash seeds (before this stop's
+    body-contact changes it varied from 1.253 to 1.262 mm with the seed; which change settled
+    it was not isolated: hpp-fcl's cached GJK guess alone does not bring the variation back)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import underact; g = underact.Grasp(underact.load_hand('ihy-tripod'), "
+        "underact.parse_object('sphere:diameter=25mm'), 'point'); "
+        "print(repr(underact.initial_grasp(g, squeeze=0.002, require=False).squeeze_reached))"
+    )
+    stops = {
+        subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**__import__("os").environ, "PYTHONHASHSEED": seed},
+        ).stdout.strip()
+        for seed in ("1", "2")
+    }
+    assert len(stops) == 1 and 0.00124 < float(stops.pop()) < 0.00127
