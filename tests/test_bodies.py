@@ -9,6 +9,7 @@ from typing import Any
 import coal
 import numpy as np
 import pytest
+from gap_checks import gap_central_differences
 
 import underact
 from underact.bodies import Feature, GapModel, _Item, check_bodies, feature_of, gap_function
@@ -43,21 +44,7 @@ def test_gap_function_derivatives_match_central_differences(case: str) -> None:
     rng = np.random.default_rng(3)
     model, x = _gap_items(case, rng)
     _, grad, hess = gap_function(model, x)
-    flat = np.concatenate(x)
-    h = 1e-6
-
-    def at(v: np.ndarray) -> tuple[float, np.ndarray]:
-        val, g, _ = gap_function(model, list(v.reshape(-1, 3)))
-        return val, g.reshape(-1)
-
-    num_grad = np.zeros(flat.size)
-    num_hess = np.zeros((flat.size, flat.size))
-    for i in range(flat.size):
-        e = np.zeros(flat.size)
-        e[i] = h
-        (vp, gp), (vm, gm) = at(flat + e), at(flat - e)
-        num_grad[i] = (vp - vm) / (2 * h)
-        num_hess[i] = (gp - gm) / (2 * h)
+    num_grad, num_hess = gap_central_differences(model, x)
     np.testing.assert_allclose(grad.reshape(-1), num_grad, atol=1e-8)
     np.testing.assert_allclose(hess, num_hess, atol=1e-6)
     np.testing.assert_allclose(hess, hess.T, atol=1e-12)

@@ -12,6 +12,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+from gap_checks import gap_central_differences
 
 import underact
 import underact.bodies as ub
@@ -61,21 +62,7 @@ def test_rim_gap_derivatives_match_central_differences(case: str, seed: int) -> 
     model, x = _rim_items(case, rng)
     value, grad, hess = gap_function(model, x)
     assert value == pytest.approx(0.001, abs=1e-15)  # the nearest rim point found
-    flat = np.concatenate(x)
-    h = 1e-6
-
-    def at(v: np.ndarray) -> tuple[float, np.ndarray]:
-        val, g, _ = gap_function(model, list(v.reshape(-1, 3)))
-        return val, g.reshape(-1)
-
-    num_grad = np.zeros(flat.size)
-    num_hess = np.zeros((flat.size, flat.size))
-    for i in range(flat.size):
-        e = np.zeros(flat.size)
-        e[i] = h
-        (vp, gp), (vm, gm) = at(flat + e), at(flat - e)
-        num_grad[i] = (vp - vm) / (2 * h)
-        num_hess[i] = (gp - gm) / (2 * h)
+    num_grad, num_hess = gap_central_differences(model, x)
     np.testing.assert_allclose(grad.reshape(-1), num_grad, atol=1e-8)
     np.testing.assert_allclose(hess, num_hess, atol=1e-7 * (1 + np.abs(hess).max()))
     np.testing.assert_allclose(hess, hess.T, atol=1e-12)
