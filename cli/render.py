@@ -65,8 +65,9 @@ def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
         out.print(
             "  the grasp lost its stability between a squeeze of "
             f"{fmt(gw['squeeze_before'], su)} and {fmt(gw['squeeze_after'], su)}: the smallest "
-            f"eigenvalue of its reduced stiffness ZᵀSZ fell to {gw['smallest_eigenvalue']:.3g} "
-            f"N·m/rad (mixed units) and reaches zero at about {fmt(gw['zero_at'], su)}; the "
+            f"eigenvalue of its reduced stiffness ZᵀSZ had fallen to "
+            f"{gw['smallest_eigenvalue']:.3g} N·m/rad (mixed units), falling toward zero (its "
+            f"chord over the last two steps reaches zero at {fmt(gw['zero_at'], su)}); the "
             "squeeze went on along its softest mode"
             + (" (the bodies pressed together gave way sideways)" if gw["body_contact"] else "")
             + ". The grasp below is past it, on one side; a mirror-symmetric hand can give way "

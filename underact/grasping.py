@@ -386,11 +386,9 @@ def initial_grasp(
         step = min(step, squeeze - done)
         alpha = alpha_touch + closing * (done + step)
         result = solve_equilibrium(build_equilibrium(grasp, alpha, guess=q, settings=settings))
-        if result.converged and not (_new_contact(grasp, reached, result) and step > shortest):
-            done_before, done = done, done + step
-            q, before, reached = result.q, reached, result
-            step *= 1.5
-            continue
+        accepted = result.converged and not (
+            _new_contact(grasp, reached, result) and step > shortest
+        )
         if not result.converged and gave_way is None and before is not touch:
             crossing = _stability_crossing((done_before, before), (done, reached), done + step)
             past = None if crossing is None else _give_way(grasp, reached, alpha, settings)
@@ -399,10 +397,12 @@ def initial_grasp(
                 gave_way = GaveWay(
                     done, done + step, eigenvalue, zero_at, bool(reached.problem.bodies)
                 )
-                done_before, done = done, done + step
-                q, before, reached, result = past.q, reached, past, past
-                step *= 1.5
-                continue
+                result, accepted = past, True
+        if accepted:
+            done_before, done = done, done + step
+            q, before, reached = result.q, reached, result
+            step *= 1.5
+            continue
         if step > shortest:  # adaptive continuation: a smaller step (or a contact located)
             step *= 0.25
             continue

@@ -96,20 +96,14 @@ class NodeResult:
     dforce_dalpha: FloatArray | None = None
 
 
-def tangent(S: FloatArray, J: FloatArray, n_tendons: int, m_contact: int) -> FloatArray | None:
-    """``∂q/∂α`` from the KKT system (10) at judged nodes, for the next nodes' first guess:
-    ``S`` (..., nv, nv), ``J`` (..., m, nv) → (..., nv, n_tendons); ``None`` where singular
-    (for a batch: if any node's system is; those nodes' children start from the parent)."""
-    rates = kkt_rates(S, J, n_tendons, m_contact)
-    return None if rates is None else rates[0]
-
-
 def kkt_rates(
     S: FloatArray, J: FloatArray, n_tendons: int, m_contact: int
 ) -> tuple[FloatArray, FloatArray] | None:
-    """``∂q/∂α`` (..., nv, n_tendons) and the multipliers' ``∂y/∂α`` (..., m, n_tendons) of
-    every row of ``J`` (contacts, tendons, body pairs held) from the KKT system (10); ``None``
-    where singular."""
+    """``∂q/∂α`` (..., nv, n_tendons) at judged nodes, for the next nodes' first guess, and the
+    multipliers' ``∂y/∂α`` (..., m, n_tendons) of every row of ``J`` (contacts, tendons, body
+    pairs held), for whether their contacts last, from the KKT system (10): ``S`` (..., nv, nv),
+    ``J`` (..., m, nv); ``None`` where singular (for a batch: if any node's system is; those
+    nodes' children start from the parent)."""
     nv, nj = S.shape[-1], J.shape[-2]
     rhs = np.zeros((nv + nj, n_tendons))
     rhs[nv + m_contact + np.arange(n_tendons), np.arange(n_tendons)] = 1.0
@@ -210,5 +204,5 @@ __all__ = [
     "Rejection",
     "judge",
     "judge_batch",
-    "tangent",
+    "kkt_rates",
 ]

@@ -80,11 +80,14 @@ class _Rows:
     def gradient(self, state: Any) -> FloatArray:
         return self._map(self.problem.energy_gradient, state)
 
-    def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
+    def _map_held(self, fn: Any, state: Any, rows: NDArray[np.int64], *args: Any) -> FloatArray:
+        """:meth:`_map` of ``fn(state, *args[, held])``, ``held`` the body pairs of each of
+        ``rows`` where they are not the problem's own."""
         pairs = self._pairs(rows)
-        if pairs is None:
-            return self._map(self.problem.constraint_residual, state, self.alpha[rows])
-        return self._map(self.problem.constraint_residual, state, self.alpha[rows], pairs)
+        return self._map(fn, state, *args) if pairs is None else self._map(fn, state, *args, pairs)
+
+    def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
+        return self._map_held(self.problem.constraint_residual, state, rows, self.alpha[rows])
 
     def constraints(self, state: Any, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
         alpha, held = self.alpha[rows], self._pairs(rows)
@@ -101,29 +104,15 @@ class _Rows:
         return np.asarray(c, dtype=np.float64), np.asarray(jac, dtype=np.float64)
 
     def jacobian(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
-        pairs = self._pairs(rows)
-        if pairs is None:
-            return self._map(self.problem.constraint_jacobian, state)
-        return self._map(self.problem.constraint_jacobian, state, pairs)
+        return self._map_held(self.problem.constraint_jacobian, state, rows)
 
     def hessian(self, state: Any, y: FloatArray, rows: NDArray[np.int64]) -> FloatArray:
         m_c = self.problem.n_contact_rows
-        pairs = self._pairs(rows)
-        if pairs is None:
-            S = self._map(
-                lambda st, yy: self.problem.lagrangian_hessian(st, yy[..., :m_c], yy[..., m_c:]),
-                state,
-                y,
-            )
-        else:
-            S = self._map(
-                lambda st, yy, h: self.problem.lagrangian_hessian(
-                    st, yy[..., :m_c], yy[..., m_c:], h
-                ),
-                state,
-                y,
-                pairs,
-            )
+
+        def lagrangian(st: Any, yy: FloatArray, *held: Any) -> FloatArray:
+            return self.problem.lagrangian_hessian(st, yy[..., :m_c], yy[..., m_c:], *held)
+
+        S = self._map_held(lagrangian, state, rows, y)
         return 0.5 * (S + np.swapaxes(S, -1, -2))
 
     def forces(self, state: Any, y: FloatArray) -> list[FloatArray]:
