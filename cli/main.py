@@ -95,11 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--pads", metavar="PAD[,PAD...]", help="pads in contact (default: all)")
         p.add_argument(
             "--bodies",
-            choices=("contact", "ignore"),
+            choices=("contact", "friction", "ignore"),  # underact.bodies.BODY_MODES
             default="contact",
             help="contact (default): hand bodies and the object do not pass through each other "
-            "(finger-finger, finger-palm and object-link contacts are unilateral constraints); "
-            "ignore: only the pads touch",
+            "(finger-finger, finger-palm and object-link contacts are unilateral constraints, "
+            "frictionless); friction: as contact, and a body contact does not slide (its "
+            "friction cost is judged like the pads', --max-friction); ignore: only the pads "
+            "touch",
         )
 
     p = sub.add_parser("info", help="coordinates, joints, springs, flexures, tendons and pads")

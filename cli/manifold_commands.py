@@ -147,7 +147,7 @@ def map(args: argparse.Namespace) -> int:
         )
     if n["rejected"]:
         out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
-    if summary["bodies"] == "contact":
+    if summary["bodies"] in ("contact", "friction"):
         out.print(
             f"body contacts: {n['with_body_contacts']} of the stable grasps hold one or more "
             "(a finger on a finger, the palm or the object off its pads)"

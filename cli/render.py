@@ -209,6 +209,13 @@ def _print_bodies(out: Any, d: dict[str, Any]) -> None:
     L, F = d["units"]["length"], d["units"]["force"]
     held = "; ".join(
         f"{literal(c['pair'])} gap {fmt(c['gap'], L, 3)}, force {fmt(c['force'], F)}"
+        + (
+            f", friction force {fmt(c['shear'], F)} (friction cost "
+            + ("∞" if c["friction"] is None else f"{c['friction']:.3g}")
+            + ")"
+            if "shear" in c
+            else ""
+        )
         for c in b["contacts"]
     )
     c = b["clearance"]

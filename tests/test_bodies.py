@@ -137,10 +137,10 @@ def test_bodies_ignore_reproduces_the_equilibria_without_body_contacts() -> None
 
 
 def test_bad_bodies_mode_is_one_line() -> None:
-    with pytest.raises(InvalidArgumentError, match="bodies 'touch': allowed: contact, ignore"):
+    with pytest.raises(InvalidArgumentError, match="bodies 'touch': allowed: contact, friction, ignore"):
         check_bodies("touch")
     hand = underact.load_hand("ihy-pinch")
-    with pytest.raises(InvalidArgumentError, match="allowed: contact, ignore"):
+    with pytest.raises(InvalidArgumentError, match="allowed: contact, friction, ignore"):
         underact.Grasp(hand, underact.parse_object("cylinder:diameter=25mm"), bodies="x")
 
 
@@ -192,7 +192,8 @@ def test_a_node_reached_only_through_penetration_is_rejected_as_collision(
     assert judge(eq).reason == ""
     through = replace(eq, clearance=-2.0 * PENETRATION_TOL)
     assert judge(through).reason == "collision" and "collision" in REASONS
-    pulling = replace(eq, body_multipliers=np.array([1.0]))  # a held contact that pulls
+    held = replace(eq.problem, bodies=(12,))  # the fingertips' pair, held
+    pulling = replace(eq, problem=held, body_multipliers=np.array([1.0]))  # and pulling
     assert judge(pulling).reason == "collision"
     unconverged = replace(through, converged=False)
     assert judge(unconverged).reason == "not converged"  # the one reason that comes first

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -43,9 +43,16 @@ from underact.kinematics import KinematicState, cross_matrix
 
 FloatArray = NDArray[np.float64]
 
-#: The modes of ``--bodies`` / ``bodies=``: ``contact`` (bodies do not interpenetrate; the
-#: default) or ``ignore`` (no body contacts: only the pads touch, as before body contacts).
-BODY_MODES = ("contact", "ignore")
+#: The modes of ``--bodies`` / ``bodies=``: ``contact`` (bodies do not interpenetrate, their
+#: contacts frictionless; the default), ``friction`` (as ``contact``, and a body contact does
+#: not slide: :class:`BodyAnchor`) or ``ignore`` (no body contacts: only the pads touch).
+BODY_MODES = ("contact", "friction", "ignore")
+#: The modes in which bodies touch.
+TOUCHING_MODES = ("contact", "friction")
+#: A tangent row of a body contact with friction is held only where the part of its gradient
+#: outside the span of the other rows is above this fraction of its length (else the other
+#: constraints already keep the contact from slipping: :meth:`BodyContacts.independent_tangents`).
+TANGENT_INDEPENDENCE = 1e-4
 
 #: Name of the object's collision geometry in the body contacts' geometry model.
 OBJECT_GEOMETRY = "underact_object"
@@ -86,7 +93,8 @@ def check_bodies(mode: str) -> str:
     if mode not in BODY_MODES:
         raise InvalidArgumentError(
             f"bodies {mode!r}: allowed: {', '.join(BODY_MODES)} (contact: hand bodies and the "
-            "object do not interpenetrate; ignore: only the pads touch)",
+            "object do not interpenetrate, frictionless; friction: as contact, and a body "
+            "contact does not slide; ignore: only the pads touch)",
             parameter="bodies",
         )
     return mode
@@ -124,6 +132,55 @@ class ExcludedPair:
     a: str
     b: str
     reason: str
+
+
+@dataclass(frozen=True)
+class BodyAnchor:
+    r"""Where a body contact with friction (``bodies="friction"``) sticks: the material points
+    of its two bodies that touch where the contact is set, and the contact's tangent
+    directions there, fixed in body a (docs/derivations.md, "Body contacts with friction").
+
+    Its rows are ``h_i(q) = t_i(q) · (p_b(q) − p_a(q)) = 0``, one per tangent: the two points do
+    not move apart along the contact's tangent plane (they may part along the normal, as the
+    gap row ``g = 0`` lets the surfaces roll). A contact is set again at the start of every
+    solve (a map node from its parent, a squeeze step from the step before), so along a path
+    the contact rolls without slipping, to first order in the step.
+
+    Attributes:
+        pair: The body pair it was set on (the shapes that touched).
+        frames: The Pinocchio frames of bodies a and b.
+        point_a, point_b: The material points [m] in the frames of a and b.
+        tangents: The tangent directions held, unit vectors in frame a: ``ẑ × n`` for a planar
+            hand, two orthogonal ones for a spatial hand; fewer where the other constraints
+            already keep the contact from slipping along one (none: the contact holds as a
+            frictionless one, its friction force zero).
+    """
+
+    pair: int
+    frames: tuple[int, int]
+    point_a: tuple[float, float, float]
+    point_b: tuple[float, float, float]
+    tangents: tuple[tuple[float, float, float], ...]
+
+    def models(self) -> list[GapModel]:
+        """Each tangent row as a :class:`GapModel` (``plane-point`` of radius 0: the tangent
+        as a plane's normal through ``p_a``, and ``p_b``)."""
+        return [
+            GapModel(
+                "plane-point",
+                [
+                    _Item(0, np.array(t), False),
+                    _Item(0, np.array(self.point_a), True),
+                    _Item(1, np.array(self.point_b), True),
+                ],
+                0.0,
+            )
+            for t in self.tangents
+        ]
+
+    def with_tangents(self, keep: Sequence[int]) -> BodyAnchor:
+        """The anchor holding only the tangents ``keep`` (indices)."""
+        return replace(self, tangents=tuple(self.tangents[i] for i in keep))
 
 
 @dataclass(frozen=True)
@@ -621,6 +678,8 @@ class BodyContacts:
     _ends: list[tuple[int, int]] = field(repr=False)
     _reach: list[float] = field(repr=False)
     _supports: dict[int, Any] = field(default_factory=dict, repr=False)
+    #: Whether the hand moves in the plane (``z`` normal to it): one tangent per contact.
+    planar: bool = False
 
     @classmethod
     def of(
@@ -768,6 +827,7 @@ class BodyContacts:
             [_frame_placement(model, o) for o in objs],
             ends,
             [_bounding_radius(o.geometry) + _WITNESS_SLACK for o in objs],
+            planar=hand.motion == "planar",
         )
 
     @property
@@ -975,6 +1035,96 @@ class BodyContacts:
             out += weight * gap_hessian(second, pg)
         return out
 
+    # ------------------------------------------------------------------ friction
+    @property
+    def n_tangents(self) -> int:
+        """Tangent rows of a body contact with friction: 1 planar, 2 spatial."""
+        return 1 if self.planar else 2
+
+    def anchor(self, q_pin: FloatArray, k: int) -> BodyAnchor:
+        """The :class:`BodyAnchor` of pair ``k`` at ``q_pin``: its witness points (hpp-fcl)
+        as material points of its two bodies, and the tangents of its normal ``n`` there
+        (every tangent; :meth:`independent_tangents` keeps those the other rows leave free).
+        NaN where the pair has no distance (the solve then stops on it)."""
+        d = self.active_distances(q_pin, [k])
+        i, j = self._ends[k]
+        oMg_a, oMg_b = self._geometry_data.oMg[i], self._geometry_data.oMg[j]
+        pa = self._placements[i].act(oMg_a.actInv(d.point_a[k]))
+        pb = self._placements[j].act(oMg_b.actInv(d.point_b[k]))
+        n = np.asarray(d.normal[k], dtype=float)
+        if self.planar:
+            t = np.cross([0.0, 0.0, 1.0], n)
+            world = [t / np.linalg.norm(t)]
+        else:
+            e = np.eye(3)[int(np.argmin(np.abs(n)))]
+            t1 = np.cross(n, e)
+            t1 /= np.linalg.norm(t1)
+            world = [t1, np.cross(n, t1)]
+        # the tangents in frame a: R_frame = R_geom R_placementᵀ
+        R_a = self._placements[i].rotation @ oMg_a.rotation.T
+        return BodyAnchor(
+            int(k),
+            (self._frames[i], self._frames[j]),
+            _triple(pa),
+            _triple(pb),
+            tuple(_triple(R_a @ t) for t in world),
+        )
+
+    def anchor_rows(
+        self, q: FloatArray, q_pin: FloatArray, anchors: Sequence[BodyAnchor]
+    ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
+        """The tangent rows ``h`` (r,) of the ``anchors`` at one configuration, their Jacobian
+        (r, nv) and what :meth:`curvature` needs, anchor by anchor, tangent by tangent."""
+        frames = list(dict.fromkeys(f for a in anchors for f in a.frames))
+        state = self._state(q, q_pin, frames, 1)
+        rows = [
+            PairGeometry(self.pairs[a.pair], a.frames, model)
+            for a in anchors
+            for model in a.models()
+        ]
+        h = np.empty(len(rows))
+        jac = np.empty((len(rows), self.G.shape[1]))
+        for r, pg in enumerate(rows):
+            x, jx = _items(state, pg)
+            value, grad, _ = gap_function(pg.model, x)
+            h[r] = value
+            jac[r] = sum(gk @ jk for gk, jk in zip(grad, jx, strict=True))
+        return h, jac, [(pg, state) for pg in rows]
+
+    @staticmethod
+    def independent_tangents(
+        others: FloatArray, tangent_rows: FloatArray, anchor: BodyAnchor
+    ) -> BodyAnchor:
+        """``anchor`` with the tangents whose rows ``tangent_rows`` (one per tangent, as
+        :meth:`anchor_rows` gives them) are independent of the rows ``others`` (m, ·) and of
+        each other: the part of a row outside their span above :data:`TANGENT_INDEPENDENCE`
+        of its length. A tangent along which the other constraints already keep the contact
+        from slipping has no row: its friction force is not determined by the statics of rigid
+        bodies, and is taken as zero (the frictionless equilibrium holds there)."""
+        basis = _row_basis(others)
+        keep = []
+        for t, row in enumerate(tangent_rows):
+            rest = row - basis.T @ (basis @ row)
+            length = float(np.linalg.norm(row))
+            size = float(np.linalg.norm(rest))
+            if length > 0.0 and size > TANGENT_INDEPENDENCE * length:
+                keep.append(t)
+                basis = np.vstack([basis, rest / size])
+        return anchor.with_tangents(keep)
+
+
+def _triple(v: FloatArray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _row_basis(rows: FloatArray) -> FloatArray:
+    """An orthonormal basis (r, nv) of the span of ``rows`` (m, nv) (SVD, rank at 10⁻¹⁰)."""
+    if not rows.shape[0]:
+        return np.zeros((0, rows.shape[-1]))
+    _, sv, vt = np.linalg.svd(rows, full_matrices=False)
+    rank = int(np.sum(sv > 1e-10 * sv[0])) if sv[0] > 0.0 else 0
+    return np.asarray(vt[:rank])
+
 
 def _items(state: KinematicState, pg: PairGeometry) -> tuple[list[FloatArray], list[FloatArray]]:
     """World values and Jacobians ``(3, nv)`` of the gap model's items."""
@@ -1008,6 +1158,8 @@ __all__ = [
     "ADD_GAP",
     "BODY_MODES",
     "DROP_FORCE",
+    "TOUCHING_MODES",
+    "BodyAnchor",
     "BodyContacts",
     "BodyPair",
     "ExcludedPair",

@@ -135,8 +135,10 @@ class Grasp:
         pads: Names of the pads in contact (default: every pad of the hand, in file order),
             each at most once; a link's name stands for every pad on that link.
         bodies: ``contact`` (the default): hand bodies and the object do not interpenetrate,
-            every equilibrium keeps their gaps non-negative (:mod:`underact.bodies`);
-            ``ignore``: only the pads touch.
+            every equilibrium keeps their gaps non-negative (:mod:`underact.bodies`), their
+            contacts frictionless; ``friction``: as ``contact``, and a body contact does not
+            slide (:class:`~underact.bodies.BodyAnchor`), its friction cost judged like the
+            pads'; ``ignore``: only the pads touch.
 
     Raises:
         InvalidArgumentError: a contact type that does not fit the hand (planar/spatial) or the
@@ -155,7 +157,7 @@ class Grasp:
     ) -> None:
         from underact.bodies import check_bodies
 
-        #: ``contact`` or ``ignore`` (see ``bodies`` above).
+        #: ``contact``, ``friction`` or ``ignore`` (see ``bodies`` above).
         self.body_mode = check_bodies(bodies)
         self.hand = hand
         self.obj = obj
@@ -250,11 +252,16 @@ class Grasp:
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
 
     @property
+    def body_friction(self) -> bool:
+        """Whether body contacts do not slide (``bodies="friction"``)."""
+        return self.body_mode == "friction"
+
+    @property
     def bodies(self) -> BodyContacts | None:
         """The body pairs that can touch and their gaps (``None`` with ``bodies="ignore"`` or
         without collision geometry), built on first use."""
         if not hasattr(self, "_bodies"):
-            from underact.bodies import BodyContacts
+            from underact.bodies import TOUCHING_MODES, BodyContacts
 
             self._bodies = (
                 BodyContacts.of(
@@ -263,7 +270,7 @@ class Grasp:
                     [c.pad.link for c in self.contacts],
                     self.G,
                 )
-                if self.body_mode == "contact"
+                if self.body_mode in TOUCHING_MODES
                 else None
             )
         return self._bodies

@@ -176,7 +176,8 @@ class ReachableMap:
         judge's ``PENETRATION_TOL`` (a contact's own gap is 0 to hpp-fcl's rounding)."""
         from underact.analysis.judge import PENETRATION_TOL
 
-        return -PENETRATION_TOL if self.meta.get("bodies", "ignore") == "contact" else 0.0
+        touching = self.meta.get("bodies", "ignore") in ("contact", "friction")
+        return -PENETRATION_TOL if touching else 0.0
 
     def summary(self) -> dict[str, Any]:
         """The JSON summary of ``underact map``: node counts, extents (SI), area, speed."""
@@ -512,6 +513,7 @@ def map_manifold(
     held_at: dict[int, tuple[tuple[int, ...], FloatArray, FloatArray | None]] = {
         0: (root.problem.bodies, root.body_forces, first.dforce_dalpha)
     }
+    table_q: dict[int, FloatArray] = {0: root.q}  # each frontier node's configuration
     while frontier:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
@@ -552,10 +554,15 @@ def map_manifold(
             _lasting(held_at[k], i, sign * step) if held_at[k][0] else None
             for k, (_, i, sign) in zip(parents, which, strict=True)
         ]
+        # with friction, a child's contacts are set where its parent holds them (they roll
+        # from there without slipping)
+        anchor_at = [
+            table_q[k] if start else None for k, start in zip(parents, starts, strict=True)
+        ]
         if observe is not None:
             observe(problems)
         solved = (
-            solve_equilibria(problems, body_starts=starts)
+            solve_equilibria(problems, body_starts=starts, body_anchor_at=anchor_at)
             if grasp.bodies is not None
             else solve_equilibria(problems)
         )
@@ -571,6 +578,7 @@ def map_manifold(
                     node.equilibrium.body_forces,
                     node.dforce_dalpha,
                 )
+                table_q[index] = node.equilibrium.q
         if progress is not None:
             progress(len(table), len(frontier))
     seconds = time.perf_counter() - started

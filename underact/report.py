@@ -411,6 +411,12 @@ def _bodies_dict(g: Grasp, eq: Equilibrium, conv: Any) -> dict[str, Any]:
         }
         for k, f in zip(eq.problem.bodies, eq.body_forces.tolist(), strict=True)
     ]
+    if g.body_friction:  # the friction force along the tangents each holds, and its share
+        for entry, shear, cost in zip(
+            out["contacts"], eq.body_shear, eq.body_friction.tolist(), strict=True
+        ):
+            entry["shear"] = conv(float(np.linalg.norm(shear)), "N")
+            entry["friction"] = cost if np.isfinite(cost) else None
     k = int(np.argmin(gaps))
     out["clearance"] = {"distance": conv(float(gaps[k]), "m"), "pair": bodies.pairs[k].label}
     return out

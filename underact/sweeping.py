@@ -1219,7 +1219,7 @@ def sweep(
         seed: The hypercube's seed.
         contacts: Contact types, as for :class:`~underact.grasp.Grasp`.
         pads: Pads in contact (default all).
-        bodies: ``contact`` or ``ignore``, as for :class:`~underact.grasp.Grasp`.
+        bodies: ``contact``, ``friction`` or ``ignore``, as for :class:`~underact.grasp.Grasp`.
         squeeze: Input change past first contact [m, or rad for a hand whose inputs are all
             angles], unless varied.
         map_step: Grid step of each design's map [m].

@@ -48,7 +48,9 @@ class MobilityCount:
             ``leader``, ``multiplier``, ``offset``) and per loop (``name``, ``link_a``,
             ``link_b``), each with its ``rows`` (they are among ``rows``).
         body_contacts: Labels of the body contacts held there (:mod:`underact.bodies`): each
-            removes one DOF in both counts (its row ``g = 0`` joins ``[Ω; A]``).
+            removes one DOF in both counts (its row ``g = 0`` joins ``[Ω; A]``), and with
+            friction (``bodies="friction"``) one more per tangent (1 planar, 2 spatial: its
+            no-slip rows join too; the rank counts those the other rows already imply once).
     """
 
     grubler: int
@@ -118,8 +120,13 @@ def mobility(
             bodies = [int(k) for k in np.flatnonzero(np.abs(gaps) <= START_GAP)]
         held = list(bodies)
         if held:
-            jac = np.vstack([jac, pairs.rows(q, grasp.to_pinocchio(q), held, 1)[1]])
+            q_pin = grasp.to_pinocchio(q)
+            jac = np.vstack([jac, pairs.rows(q, q_pin, held, 1)[1]])
             g -= len(held)
+            if grasp.body_friction:  # a contact that does not slide: its tangent rows too
+                anchors = [pairs.anchor(q_pin, k) for k in held]
+                jac = np.vstack([jac, pairs.anchor_rows(q, q_pin, anchors)[1]])
+                g -= len(held) * pairs.n_tangents
     n = grasp.nv
     rows = jac.shape[0]
     sv = np.linalg.svd(jac, compute_uv=False) if rows else np.zeros(0)

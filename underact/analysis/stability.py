@@ -167,6 +167,12 @@ def active_labels(eq: Equilibrium) -> tuple[str, ...]:
         labels = labels[g.closure_rows] + labels[g.n_contact_rows :]
     if eq.problem.bodies and g.bodies is not None:  # the body contacts held follow the tendons
         labels += [f"body {g.bodies.pairs[k].label}" for k in eq.problem.bodies]
+        for k, anchor in zip(eq.problem.bodies, eq.problem.anchors, strict=False):
+            n = len(anchor.tangents)
+            labels += [
+                f"body {g.bodies.pairs[k].label} no slip" + (f" {t + 1}" if n > 1 else "")
+                for t in range(n)
+            ]
     fixed = sorted(set(eq.problem.fixed))
     labels += [f"{g.labels[i]} held" for i in fixed]
     limits = eq.active_limits
@@ -267,6 +273,10 @@ def stability_core(
             with np.errstate(divide="ignore", invalid="ignore"):
                 costs = np.where(normal > 0, shear / np.where(normal > 0, normal, 1.0), np.inf)
             weakest[idx], friction[idx] = normal.min(axis=-1), costs.max(axis=-1)
+        # body contacts with friction (bodies="friction") need their share too
+        for i in members:
+            if equilibria[i].problem.anchors:
+                friction[i] = max(friction[i], body_friction_cost(equilibria[i]))
         # limit clearance of the coordinates not held
         lo, hi = g.limits()
         x = g.difference(g.initial_guess_zero(), np.array([equilibria[i].q for i in members]))
@@ -303,6 +313,12 @@ def contact_forces(eq: Equilibrium, state: KinematicState) -> tuple[ContactForce
     return tuple(
         c.split_force(state, eq.lam[sl]) for c, sl in zip(active_contacts(eq), rows, strict=False)
     )
+
+
+def body_friction_cost(eq: Equilibrium) -> float:
+    """The largest ``|shear| / f`` of the body contacts ``eq`` holds with friction (0 for
+    none; :attr:`~underact.equilibrium.Equilibrium.body_friction`)."""
+    return float(np.max(eq.body_friction, initial=0.0))
 
 
 def friction_cost(forces: tuple[ContactForce, ...]) -> float:
@@ -412,7 +428,7 @@ def analyse_stability(
         stable=all(c.satisfied for c in conditions),
         conditions=tuple(conditions),
         forces=forces,
-        friction_cost=friction_cost(forces),
+        friction_cost=max(friction_cost(forces), body_friction_cost(eq)),
         pseudo_stiffness=S,
         active_jacobian=J,
         active_labels=labels,

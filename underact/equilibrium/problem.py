@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from underact.bodies import BodyAnchor
 from underact.errors import InvalidArgumentError
 from underact.grasp import Grasp
 from underact.kinematics import KinematicState
@@ -28,6 +29,8 @@ FloatArray = NDArray[np.float64]
 #: Body pairs held other than a problem's own: one tuple for every row, or one per row of a
 #: batch state (``None``: the problem's :attr:`~EquilibriumProblem.bodies`).
 Held = tuple[int, ...] | list[tuple[int, ...]] | None
+#: Anchors of the body contacts with friction held other than a problem's own, likewise.
+Anchors = tuple[BodyAnchor, ...] | list[tuple[BodyAnchor, ...]] | None
 
 
 def _memo_key(held: tuple[int, ...] | list[tuple[int, ...]]) -> tuple[Any, ...]:
@@ -88,6 +91,8 @@ class EquilibriumProblem:
         bodies: The body pairs held in contact (:mod:`underact.bodies`), each a row
             ``g_k(q) = 0`` after the tendon rows; the solver's active set of the unilateral
             body contacts chooses them (:mod:`underact.equilibrium.unilateral`).
+        anchors: With ``bodies="friction"``, the :class:`~underact.bodies.BodyAnchor` of each
+            pair held (in the order of ``bodies``): its tangent rows follow the gap rows.
     """
 
     grasp: Grasp
@@ -98,6 +103,7 @@ class EquilibriumProblem:
     use_contacts: bool = True
     settings: SolverSettings = field(default_factory=SolverSettings)
     bodies: tuple[int, ...] = ()
+    anchors: tuple[BodyAnchor, ...] = ()
 
     @property
     def free(self) -> NDArray[np.int64]:
@@ -142,14 +148,24 @@ class EquilibriumProblem:
         return hess
 
     def constraints(
-        self, state: KinematicState, alpha: FloatArray | None = None, held: Held = None
+        self,
+        state: KinematicState,
+        alpha: FloatArray | None = None,
+        held: Held = None,
+        anchors: Anchors = None,
     ) -> tuple[FloatArray, FloatArray]:
         """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]`` (``alpha``: other inputs than
         the problem's, e.g. one row per configuration of a batch; ``held``: other body pairs
-        held than :attr:`bodies`, as many, one tuple per row of a batch state)."""
-        return self.constraint_residual(state, alpha, held), self.constraint_jacobian(state, held)
+        held than :attr:`bodies`, as many, one tuple per row of a batch state; ``anchors``
+        likewise for :attr:`anchors`)."""
+        return (
+            self.constraint_residual(state, alpha, held, anchors),
+            self.constraint_jacobian(state, held, anchors),
+        )
 
-    def constraint_jacobian(self, state: KinematicState, held: Held = None) -> FloatArray:
+    def constraint_jacobian(
+        self, state: KinematicState, held: Held = None, anchors: Anchors = None
+    ) -> FloatArray:
         """``[Ω; A]`` alone (without contacts: the closure rows of ``Ω`` and ``A``)."""
         g = self.grasp
         if self.use_contacts:
@@ -160,10 +176,16 @@ class EquilibriumProblem:
             jac = np.concatenate([g.closure_jacobian(state), g.actuation_jacobian(state)], axis=-2)
         if self.bodies:
             jac = np.concatenate([jac, self._body_rows(state, held)[1]], axis=-2)
+        if self.anchors:
+            jac = np.concatenate([jac, self._anchor_rows(state, anchors)[1]], axis=-2)
         return jac
 
     def constraint_residual(
-        self, state: KinematicState, alpha: FloatArray | None = None, held: Held = None
+        self,
+        state: KinematicState,
+        alpha: FloatArray | None = None,
+        held: Held = None,
+        anchors: Anchors = None,
     ) -> FloatArray:
         """Residual ``[ω; a − α]`` alone (no Jacobian: for the line search)."""
         g = self.grasp
@@ -174,6 +196,8 @@ class EquilibriumProblem:
             lengths = np.concatenate([g.closure_residual(state), lengths], axis=-1)
         if self.bodies:
             lengths = np.concatenate([lengths, self._body_gaps(state, held)], axis=-1)
+        if self.anchors:
+            lengths = np.concatenate([lengths, self._anchor_rows(state, anchors)[0]], axis=-1)
         return lengths
 
     def _held(self, held: Held, rows: int) -> list[tuple[int, ...]]:
@@ -225,10 +249,16 @@ class EquilibriumProblem:
         return memo[0], memo[1], memo[2]
 
     def lagrangian_hessian(
-        self, state: KinematicState, lam: FloatArray, mu: FloatArray, held: Held = None
+        self,
+        state: KinematicState,
+        lam: FloatArray,
+        mu: FloatArray,
+        held: Held = None,
+        anchors: Anchors = None,
     ) -> FloatArray:
         """``S = ∇²V + Σ λ_i ∇²ω_i + Σ μ_j ∇²a_j`` (eq. 7), ``+ Σ ν_k ∇²g_k`` of the body pairs
-        held, whose multipliers ``ν`` follow the tendons' in ``mu``."""
+        held, whose multipliers ``ν`` follow the tendons' in ``mu``, ``+ Σ ν_i ∇²h_i`` of the
+        tangent rows of their anchors (with friction) after them."""
         n_t = len(self.grasp.tendons)
         hess = self.energy_hessian(state) + self.grasp.tendon_curvature(state, mu[..., :n_t])
         if self.use_contacts and lam.size:
@@ -236,7 +266,10 @@ class EquilibriumProblem:
         elif lam.size:
             hess += self.grasp.closure_curvature(state, lam)
         if self.bodies:  # mu continues with the body pairs' multipliers ν
-            hess += self._body_curvature(state, mu[..., n_t:], held)
+            k = n_t + len(self.bodies)
+            hess += self._body_curvature(state, mu[..., n_t:k], held)
+            if self.anchors:
+                hess += self._anchor_curvature(state, mu[..., k:], anchors)
         return hess
 
     def _body_curvature(self, state: KinematicState, nu: FloatArray, held: Held) -> FloatArray:
@@ -248,10 +281,58 @@ class EquilibriumProblem:
             return bodies.curvature(kept, nu)
         return np.array([bodies.curvature(k, n) for k, n in zip(kept, nu, strict=True)])
 
+    def _anchors(self, anchors: Anchors, rows: int) -> list[tuple[BodyAnchor, ...]]:
+        """The anchors held in each of ``rows`` configurations."""
+        if anchors is None or isinstance(anchors, tuple):
+            return [self.anchors if anchors is None else anchors] * rows
+        return list(anchors)
+
+    def _anchor_rows(
+        self, state: KinematicState, anchors: Anchors = None
+    ) -> tuple[FloatArray, FloatArray, list[Any]]:
+        """Values ``(…, r)`` and Jacobians ``(…, r, nv)`` of the anchors' tangent rows, one
+        configuration at a time (kept in the state's memo for the curvature)."""
+        chosen = self.anchors if anchors is None else anchors
+        key = ("underact.anchors", chosen if isinstance(chosen, tuple) else tuple(chosen))
+        memo: Any = state.memo.get(key)
+        if memo is None:
+            bodies = self.grasp.bodies
+            assert bodies is not None
+            q, q_pin = np.asarray(state.q), np.asarray(state.q_pin)
+            if q.ndim == 1:
+                memo = bodies.anchor_rows(q, q_pin, self._anchors(anchors, 1)[0])
+            else:
+                each = [
+                    bodies.anchor_rows(a, b, h)
+                    for a, b, h in zip(q, q_pin, self._anchors(anchors, len(q)), strict=True)
+                ]
+                memo = (
+                    np.array([e[0] for e in each]),
+                    np.array([e[1] for e in each]),
+                    [e[2] for e in each],
+                )
+            state.memo[key] = memo
+        return memo[0], memo[1], memo[2]
+
+    def _anchor_curvature(self, state: KinematicState, nu: FloatArray, anchors: Anchors) -> Any:
+        """``Σ_i ν_i ∇²h_i`` of the anchors' tangent rows."""
+        bodies = self.grasp.bodies
+        assert bodies is not None
+        _, _, kept = self._anchor_rows(state, anchors)
+        if np.ndim(nu) == 1:
+            return bodies.curvature(kept, nu)
+        return np.array([bodies.curvature(k, n) for k, n in zip(kept, nu, strict=True)])
+
+    @property
+    def n_body_rows(self) -> int:
+        """Rows of the body contacts held: a gap row per pair, then the tangent rows of their
+        anchors (with friction)."""
+        return len(self.bodies) + sum(len(a.tangents) for a in self.anchors)
+
     @property
     def n_rows(self) -> int:
-        """Rows imposed: contacts, tendons, body pairs held."""
-        return self.n_contact_rows + len(self.grasp.tendons) + len(self.bodies)
+        """Rows imposed: contacts, tendons, body contacts held."""
+        return self.n_contact_rows + len(self.grasp.tendons) + self.n_body_rows
 
     @property
     def n_contact_rows(self) -> int:

@@ -21,6 +21,8 @@ from underact.errors import UnderactError
 from underact.kinematics import KinematicState
 
 FloatArray = NDArray[np.float64]
+#: A body contact's friction force [N] at most this is none (its friction cost is 0).
+_SHEAR_TOL = 1e-9
 IndexArray = NDArray[np.int64]
 
 
@@ -147,8 +149,10 @@ class Equilibrium:
         kkt: ``S``, ``[Ω; A]`` and the contact forces at ``(q, λ, μ)``, as the solver left them.
         state: The kinematics at ``q``, kept (with what the solver computed there) for the
             analyses that follow, when the solver left it; ``None`` otherwise.
-        body_multipliers: ``ν`` of the body pairs held (``problem.bodies``); their contact
-            forces are :attr:`body_forces`.
+        body_multipliers: ``ν`` of the body rows held: a gap row per pair of
+            ``problem.bodies``, then the tangent rows of their anchors (``problem.anchors``,
+            with friction); their contact forces are :attr:`body_forces` and
+            :attr:`body_shear`.
         clearance: The smallest gap [m] of every body pair at ``q`` (negative: two bodies
             interpenetrate), NaN without body contacts; ``clearance_pair`` its pair's index.
     """
@@ -177,7 +181,34 @@ class Equilibrium:
     def body_forces(self) -> FloatArray:
         """The force [N] pushing apart each body pair held, ``f_k = −ν_k`` (≥ 0 when the
         active set settled)."""
-        return -np.asarray(self.body_multipliers)
+        return -np.asarray(self.body_multipliers)[: len(self.problem.bodies)]
+
+    @property
+    def body_shear(self) -> list[FloatArray]:
+        """For each body pair held, the friction force [N] along its anchor's tangents,
+        ``−ν_i`` of its tangent rows (empty without friction, or where the other constraints
+        already keep the contact from slipping: see :class:`~underact.bodies.BodyAnchor`)."""
+        nu = np.asarray(self.body_multipliers)
+        start = len(self.problem.bodies)
+        out = []
+        for anchor in self.problem.anchors:
+            out.append(-nu[start : start + len(anchor.tangents)])
+            start += len(anchor.tangents)
+        if not self.problem.anchors:
+            out = [np.zeros(0)] * len(self.problem.bodies)
+        return out
+
+    @property
+    def body_friction(self) -> FloatArray:
+        """For each body pair held, the friction it needs, ``|shear| / f`` (0 without shear;
+        ``inf`` where it shears without pushing)."""
+        forces = self.body_forces
+        out = np.zeros(len(forces))
+        for k, (f, shear) in enumerate(zip(forces.tolist(), self.body_shear, strict=True)):
+            t = float(np.linalg.norm(shear))
+            if t > _SHEAR_TOL:
+                out[k] = t / f if f > 0.0 else np.inf
+        return out
 
     @property
     def settings(self) -> SolverSettings:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from underact.bodies import BodyAnchor
 from underact.equilibrium.kkt import certify_full_rank, matrix_rank
 from underact.equilibrium.problem import EquilibriumProblem
 from underact.equilibrium.qp import sqp_steps
@@ -42,18 +43,27 @@ class _Rows:
         alpha: FloatArray,
         single: bool,
         held: list[tuple[int, ...]] | None = None,
+        anchors: list[tuple[BodyAnchor, ...]] | None = None,
     ) -> None:
         self.problem = problem
         self.grasp = problem.grasp
         self.alpha = alpha
         self.single = single
         self.looped = not single and not problem.grasp.batched
-        # the body pairs each row holds, where the rows do not all hold the problem's
+        # the body pairs each row holds, where the rows do not all hold the problem's, and
+        # likewise the anchors of their contacts with friction
         self.held = held if held is not None and any(h != problem.bodies for h in held) else None
+        self.anchors = (
+            anchors if anchors is not None and any(a != problem.anchors for a in anchors) else None
+        )
 
     def _pairs(self, rows: NDArray[np.int64]) -> list[tuple[int, ...]] | None:
         """The pairs held by ``rows`` (``None``: the problem's, in every row)."""
         return None if self.held is None else [self.held[r] for r in rows.tolist()]
+
+    def _anchors(self, rows: NDArray[np.int64]) -> list[tuple[BodyAnchor, ...]] | None:
+        """The anchors held by ``rows`` (``None``: the problem's, in every row)."""
+        return None if self.anchors is None else [self.anchors[r] for r in rows.tolist()]
 
     def state(self, q: FloatArray) -> Any:
         if self.single:
@@ -81,24 +91,32 @@ class _Rows:
         return self._map(self.problem.energy_gradient, state)
 
     def _map_held(self, fn: Any, state: Any, rows: NDArray[np.int64], *args: Any) -> FloatArray:
-        """:meth:`_map` of ``fn(state, *args[, held])``, ``held`` the body pairs of each of
-        ``rows`` where they are not the problem's own."""
-        pairs = self._pairs(rows)
-        return self._map(fn, state, *args) if pairs is None else self._map(fn, state, *args, pairs)
+        """:meth:`_map` of ``fn(state, *args[, held, anchors])``, ``held`` the body pairs of
+        each of ``rows`` and ``anchors`` their anchors, where they are not the problem's own."""
+        pairs, anchors = self._pairs(rows), self._anchors(rows)
+        if pairs is None and anchors is None:
+            return self._map(fn, state, *args)
+        n = len(rows)
+        if pairs is None:
+            pairs = [self.problem.bodies] * n
+        if anchors is None:
+            anchors = [self.problem.anchors] * n
+        return self._map(fn, state, *args, pairs, anchors)
 
     def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
         return self._map_held(self.problem.constraint_residual, state, rows, self.alpha[rows])
 
     def constraints(self, state: Any, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        alpha, held = self.alpha[rows], self._pairs(rows)
+        alpha, held, anchors = self.alpha[rows], self._pairs(rows), self._anchors(rows)
         if self.looped:
             each = [None] * len(rows) if held is None else held
+            each_anchors = [None] * len(rows) if anchors is None else anchors
             pairs = [
-                self.problem.constraints(st, a, h)
-                for st, a, h in zip(state, alpha, each, strict=True)
+                self.problem.constraints(st, a, h, an)
+                for st, a, h, an in zip(state, alpha, each, each_anchors, strict=True)
             ]
             return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha, held)
+        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha, held, anchors)
         if self.single:
             return np.asarray(c, dtype=np.float64)[None], np.asarray(jac, dtype=np.float64)[None]
         return np.asarray(c, dtype=np.float64), np.asarray(jac, dtype=np.float64)
@@ -146,14 +164,17 @@ def solve_equilibria(
     problems: Sequence[EquilibriumProblem],
     *,
     body_starts: Sequence[tuple[int, ...] | None] | None = None,
+    body_anchor_at: Sequence[FloatArray | None] | None = None,
 ) -> list[Equilibrium]:
     """:func:`solve_batches`, inside the active set of the unilateral body contacts where the
     grasp has them (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``body_starts``
-    its ``starts``)."""
+    its ``starts``, ``body_anchor_at`` its ``anchor_at``)."""
     if problems and any(_with_bodies(p) for p in problems):
         from underact.equilibrium.unilateral import solve_unilateral
 
-        return solve_unilateral(problems, single=False, starts=body_starts)
+        return solve_unilateral(
+            problems, single=False, starts=body_starts, anchor_at=body_anchor_at
+        )
     return solve_batches(problems)
 
 
@@ -174,7 +195,15 @@ def solve_batches(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
     out: list[Equilibrium | None] = [None] * len(problems)
     groups: dict[Any, list[int]] = {}
     for i, p in enumerate(problems):
-        key = (id(p.grasp), p.fixed, p.use_contacts, p.settings, p.wrench.tobytes(), len(p.bodies))
+        key = (
+            id(p.grasp),
+            p.fixed,
+            p.use_contacts,
+            p.settings,
+            p.wrench.tobytes(),
+            len(p.bodies),
+            p.n_body_rows,
+        )
         groups.setdefault(key, []).append(i)
     for members in groups.values():
         results = _solve([problems[i] for i in members], single=False)
@@ -197,6 +226,7 @@ def _same_batch(p: EquilibriumProblem, first: EquilibriumProblem) -> bool:
         and p.fixed == first.fixed
         and p.use_contacts == first.use_contacts
         and len(p.bodies) == len(first.bodies)
+        and p.n_body_rows == first.n_body_rows
         and (p.settings is first.settings or p.settings == first.settings)
         and (p.wrench is first.wrench or np.array_equal(p.wrench, first.wrench))
     )
@@ -214,7 +244,9 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     finite_lo, finite_hi = np.isfinite(lo_free), np.isfinite(hi_free)
     zero = g.initial_guess_zero()
     alpha_all = np.array([p.alpha for p in problems])
-    ev = _Rows(first, alpha_all, single, [p.bodies for p in problems])
+    ev = _Rows(
+        first, alpha_all, single, [p.bodies for p in problems], [p.anchors for p in problems]
+    )
 
     # per-row outcome, filled as rows finish
     q_out = np.array([p.guess for p in problems], dtype=np.float64)

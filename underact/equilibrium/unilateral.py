@@ -34,7 +34,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from underact.bodies import ADD_GAP, DROP_FORCE, START_GAP, BodyContacts
+from underact.bodies import ADD_GAP, DROP_FORCE, START_GAP, BodyAnchor, BodyContacts
 from underact.equilibrium.problem import EquilibriumProblem
 from underact.equilibrium.result import Equilibrium
 
@@ -50,17 +50,27 @@ def solve_unilateral(
     *,
     single: bool = False,
     starts: Sequence[tuple[int, ...] | None] | None = None,
+    anchor_at: Sequence[np.ndarray | None] | None = None,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
     ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
     ``starts``: for each problem the pairs it starts holding, exactly (``None``: step 1 of the
-    module), such as those of a map node's parent still pushing at the node to first order."""
+    module), such as those of a map node's parent still pushing at the node to first order;
+    ``anchor_at``: with friction, the configuration where the anchors of those pairs are set
+    (``None``: the first guess), such as the parent's.
+
+    With friction (``bodies="friction"``) every contact held has an anchor
+    (:class:`~underact.bodies.BodyAnchor`), set where the contact is taken up — at the first
+    guess (or ``anchor_at``), or where a pair that enters first touches — and kept while it
+    is held."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
     n = len(problems)
     out: list[Equilibrium | None] = [None] * n
     current = list(problems)
     tried: list[set[tuple[int, ...]]] = [set() for _ in range(n)]  # by _key
+    # with friction: each problem's anchors, by the group of the pairs they were set on
+    anchors: list[dict[tuple[int, ...], BodyAnchor]] = [{} for _ in range(n)]
     pending: list[int] = []
     plain: list[int] = []
     for i, p in enumerate(problems):
@@ -68,16 +78,21 @@ def solve_unilateral(
         if bodies is None:
             plain.append(i)
             continue
+        for k, a in zip(p.bodies, p.anchors, strict=False):
+            anchors[i][bodies.groups[k]] = a
         chosen = None if starts is None else starts[i]
         if chosen is not None:
-            current[i] = replace(p, bodies=tuple(sorted(chosen)))
+            at = None if anchor_at is None else anchor_at[i]
+            current[i] = _holding(
+                p, tuple(sorted(chosen)), anchors[i], p.guess if at is None else at
+            )
         else:
             gaps = _gaps(p, p.guess)
             near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
             given = {bodies.groups[k] for k in p.bodies}
             start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
             if start:
-                current[i] = replace(p, bodies=tuple(sorted({*p.bodies, *start})))
+                current[i] = _holding(p, tuple(sorted({*p.bodies, *start})), anchors[i], p.guess)
         tried[i].add(_key(bodies, current[i].bodies))
         pending.append(i)
     if plain:
@@ -96,7 +111,11 @@ def solve_unilateral(
             gaps = _gaps(p, r.q)
             k = int(np.argmin(gaps))
             if p.bodies:  # named by the shapes that touch at the solution (rows unchanged)
-                p = replace(p, bodies=tuple(bodies.touching(p.bodies, gaps)))
+                touching = tuple(bodies.touching(p.bodies, gaps))
+                for k, j in zip(p.bodies, touching, strict=True):  # (one group: one anchor)
+                    if bodies.groups[k] in anchors[i]:
+                        anchors[i][bodies.groups[j]] = anchors[i][bodies.groups[k]]
+                p = replace(p, bodies=touching)
                 r = replace(r, problem=p)
             r = replace(r, clearance=float(gaps[k]), clearance_pair=k)
             out[i] = r
@@ -120,14 +139,49 @@ def solve_unilateral(
                 leaving = p.bodies[int(np.argmin(forces))]
                 new = tuple(j for j in p.bodies if j != leaving)
                 guess = r.q
+                anchors[i].pop(bodies.groups[leaving], None)
             if _key(bodies, new) in tried[i]:
                 continue  # the active set would repeat: left as it is
             tried[i].add(_key(bodies, new))
-            current[i] = replace(p, bodies=new, guess=guess)
+            current[i] = _holding(replace(p, guess=guess), new, anchors[i], guess)
             again.append(i)
         pending = again
     assert all(r is not None for r in out)
     return [r for r in out if r is not None]
+
+
+def _holding(
+    p: EquilibriumProblem,
+    pairs: tuple[int, ...],
+    anchors: dict[tuple[int, ...], BodyAnchor],
+    at: np.ndarray,
+) -> EquilibriumProblem:
+    """``p`` holding ``pairs``; with friction, each with the anchor of its group in
+    ``anchors``, or one set at the configuration ``at`` (and kept in ``anchors``) holding the
+    tangents that the other rows leave free (:meth:`BodyContacts.independent_tangents`)."""
+    g = p.grasp
+    bodies = g.bodies
+    if bodies is None or not g.body_friction:
+        return replace(p, bodies=pairs)
+    new = [k for k in pairs if bodies.groups[k] not in anchors]
+    if new:
+        q_pin = g.to_pinocchio(at)
+        fresh = {k: bodies.anchor(q_pin, k) for k in new}
+        # the rows held so far (the new contacts' gap rows among them), on the free coordinates
+        so_far = tuple(
+            anchors[bodies.groups[k]] if k not in fresh else fresh[k].with_tangents(())
+            for k in pairs
+        )
+        state = g.state(at, order=1)
+        rows = replace(p, bodies=pairs, anchors=so_far).constraint_jacobian(state)[:, p.free]
+        for k in new:
+            _, jac, _ = bodies.anchor_rows(at, q_pin, [fresh[k]])
+            anchor = bodies.independent_tangents(rows, jac[:, p.free], fresh[k])
+            anchors[bodies.groups[k]] = anchor
+            if anchor.tangents:
+                _, jac, _ = bodies.anchor_rows(at, q_pin, [anchor])
+                rows = np.vstack([rows, jac[:, p.free]])
+    return replace(p, bodies=pairs, anchors=tuple(anchors[bodies.groups[k]] for k in pairs))
 
 
 def _one_per_group(bodies: BodyContacts, pairs: list[int], gaps: np.ndarray) -> tuple[int, ...]:
