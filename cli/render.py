@@ -36,7 +36,13 @@ def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
         f"({m['instantaneous_nominal']} DOF without extra flexure modes), overconstraint "
         f"{m['overconstraint']}, {m['actuators']} actuators"
         + (
-            f", {len(m['body_contacts'])} body contact(s) held (each removes 1 DOF)"
+            f", {len(m['body_contacts'])} body contact(s) held (each removes 1 DOF"
+            + (
+                ", and 1 per tangent along which it does not slide"
+                if d.get("bodies", {}).get("mode") == "friction"
+                else ""
+            )
+            + ")"
             if m.get("body_contacts")
             else ""
         )

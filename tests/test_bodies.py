@@ -137,7 +137,9 @@ def test_bodies_ignore_reproduces_the_equilibria_without_body_contacts() -> None
 
 
 def test_bad_bodies_mode_is_one_line() -> None:
-    with pytest.raises(InvalidArgumentError, match="bodies 'touch': allowed: contact, friction, ignore"):
+    with pytest.raises(
+        InvalidArgumentError, match="bodies 'touch': allowed: contact, friction, ignore"
+    ):
         check_bodies("touch")
     hand = underact.load_hand("ihy-pinch")
     with pytest.raises(InvalidArgumentError, match="allowed: contact, friction, ignore"):
