@@ -127,7 +127,7 @@ def cradle(tmp_path_factory: pytest.TempPathFactory) -> Any:
     hand = underact.load_hand(path)
     obj = underact.parse_object("cylinder:diameter=30mm")
     out = {}
-    for bodies in ("friction", "contact"):
+    for bodies in ("friction", "contact", "ignore"):
         grasp = underact.Grasp(hand, obj, bodies=bodies)
         initial = underact.initial_grasp(grasp, squeeze=0.002)
         problem = build_equilibrium(grasp, initial.alpha, guess=initial.equilibrium.q, wrench=PUSH)
@@ -256,3 +256,26 @@ def test_the_cli_offers_every_body_mode() -> None:
         assert parser.parse_args([*args, mode]).bodies == mode
     with pytest.raises(SystemExit):
         parser.parse_args([*args, "frictionless"])
+
+
+def test_a_contact_met_on_the_way_from_the_parent_is_set_where_it_touches(cradle: Any) -> None:
+    """A map node's guess (its parent moved by the predictor) can already be through a body
+    its parent was clear of: with friction the contact is then set where it touches on the way
+    from the parent (``origins``), not at the witness points of two bodies through each other.
+    The cradle's push solved from deep inside the link (the pads-only answer) with the initial
+    grasp as its origin sticks where the solve from the initial grasp sticks; from the guess
+    alone it sticks elsewhere."""
+    from dataclasses import replace
+
+    from underact.equilibrium.unilateral import solve_unilateral
+
+    grasp, initial, eq = cradle["friction"]
+    _, _, inside = cradle["ignore"]  # the push without body contacts: into the link
+    (pair,) = eq.problem.bodies
+    assert grasp.bodies.gaps(grasp.to_pinocchio(inside.q))[pair] < -5e-4
+    problem = replace(eq.problem, guess=inside.q, bodies=(), anchors=())
+    (on_the_way,) = solve_unilateral([problem], origins=[initial.equilibrium.q])
+    (at_the_guess,) = solve_unilateral([problem])
+    assert on_the_way.converged and on_the_way.problem.bodies == (pair,)
+    np.testing.assert_allclose(on_the_way.q, eq.q, rtol=0, atol=1e-9)
+    assert np.abs(grasp.difference(eq.q, at_the_guess.q)).max() > 1e-5

@@ -554,15 +554,14 @@ def map_manifold(
             _lasting(held_at[k], i, sign * step) if held_at[k][0] else None
             for k, (_, i, sign) in zip(parents, which, strict=True)
         ]
-        # with friction, a child's contacts are set where its parent holds them (they roll
-        # from there without slipping)
-        anchor_at = [
-            table_q[k] if start else None for k, start in zip(parents, starts, strict=True)
-        ]
+        # each child continues from its parent: with friction its contacts are set where the
+        # parent holds them (they roll from there without slipping), and a pair its guess is
+        # already through is met on the way from the parent
+        origins = [table_q[k] for k in parents]
         if observe is not None:
             observe(problems)
         solved = (
-            solve_equilibria(problems, body_starts=starts, body_anchor_at=anchor_at)
+            solve_equilibria(problems, body_starts=starts, body_origins=origins)
             if grasp.bodies is not None
             else solve_equilibria(problems)
         )

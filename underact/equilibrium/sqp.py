@@ -164,17 +164,15 @@ def solve_equilibria(
     problems: Sequence[EquilibriumProblem],
     *,
     body_starts: Sequence[tuple[int, ...] | None] | None = None,
-    body_anchor_at: Sequence[FloatArray | None] | None = None,
+    body_origins: Sequence[FloatArray | None] | None = None,
 ) -> list[Equilibrium]:
     """:func:`solve_batches`, inside the active set of the unilateral body contacts where the
     grasp has them (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``body_starts``
-    its ``starts``, ``body_anchor_at`` its ``anchor_at``)."""
+    its ``starts``, ``body_origins`` its ``origins``)."""
     if problems and any(_with_bodies(p) for p in problems):
         from underact.equilibrium.unilateral import solve_unilateral
 
-        return solve_unilateral(
-            problems, single=False, starts=body_starts, anchor_at=body_anchor_at
-        )
+        return solve_unilateral(problems, single=False, starts=body_starts, origins=body_origins)
     return solve_batches(problems)
 
 

@@ -50,18 +50,20 @@ def solve_unilateral(
     *,
     single: bool = False,
     starts: Sequence[tuple[int, ...] | None] | None = None,
-    anchor_at: Sequence[np.ndarray | None] | None = None,
+    origins: Sequence[np.ndarray | None] | None = None,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
     ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
     ``starts``: for each problem the pairs it starts holding, exactly (``None``: step 1 of the
     module), such as those of a map node's parent still pushing at the node to first order;
-    ``anchor_at``: with friction, the configuration where the anchors of those pairs are set
-    (``None``: the first guess), such as the parent's.
+    ``origins``: with friction, the configuration each problem's solve continues from (a map
+    node's parent's equilibrium; ``None``: none): where the anchors of the ``starts`` pairs
+    are set (else at the first guess), and those of a pair the first guess is already through,
+    where it touches on the way from there.
 
     With friction (``bodies="friction"``) every contact held has an anchor
     (:class:`~underact.bodies.BodyAnchor`), set where the contact is taken up — at the first
-    guess (or ``anchor_at``), or where a pair that enters first touches — and kept while it
+    guess (or the origin), or where a pair that enters first touches — and kept while it
     is held."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
@@ -82,7 +84,7 @@ def solve_unilateral(
             anchors[i][bodies.groups[k]] = a
         chosen = None if starts is None else starts[i]
         if chosen is not None:
-            at = None if anchor_at is None else anchor_at[i]
+            at = None if origins is None else origins[i]
             current[i] = _holding(
                 p, tuple(sorted(chosen)), anchors[i], p.guess if at is None else at
             )
@@ -129,21 +131,31 @@ def solve_unilateral(
                 if bodies.groups[j] not in held_groups
             ]
             if entering:
-                entering, guess = _first_to_touch(p, problems[i].guess, r.q, entering)
+                first_guess = problems[i].guess
+                entering, guess = _first_to_touch(p, first_guess, r.q, entering)
                 entering = list(_one_per_group(bodies, entering, gaps))
                 new = tuple(sorted(held | set(entering)))
+                origin = None if origins is None else origins[i]
+                anchor_at = guess
+                if p.grasp.body_friction and origin is not None and guess is first_guess:
+                    # the guess already through them (a map node's, its parent moved by the
+                    # predictor): with friction they are set where they touch on the way from
+                    # the parent, not at points of bodies through each other
+                    clear = _gaps(p, origin)[entering]
+                    if np.all(clear >= 0.0):
+                        anchor_at = _first_to_touch(p, origin, first_guess, entering)[1]
             else:
                 forces = r.body_forces
                 if not forces.size or forces.min() >= -DROP_FORCE:
                     continue  # settled
                 leaving = p.bodies[int(np.argmin(forces))]
                 new = tuple(j for j in p.bodies if j != leaving)
-                guess = r.q
+                guess = anchor_at = r.q
                 anchors[i].pop(bodies.groups[leaving], None)
             if _key(bodies, new) in tried[i]:
                 continue  # the active set would repeat: left as it is
             tried[i].add(_key(bodies, new))
-            current[i] = _holding(replace(p, guess=guess), new, anchors[i], guess)
+            current[i] = _holding(replace(p, guess=guess), new, anchors[i], anchor_at)
             again.append(i)
         pending = again
     assert all(r is not None for r in out)
