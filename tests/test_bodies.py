@@ -201,12 +201,14 @@ def test_a_node_reached_only_through_penetration_is_rejected_as_collision(
     assert judge(unconverged).reason == "not converged"  # the one reason that comes first
 
 
-def test_no_stable_node_of_a_bundled_hand_map_interpenetrates() -> None:
-    """A small map of the iHY pinch with body contacts: every stable node keeps its bodies at
-    least −0.1 mm apart, and the map records how many body contacts each node holds."""
+@pytest.mark.parametrize("mode", ["contact", "friction"])
+def test_no_stable_node_of_a_bundled_hand_map_interpenetrates(mode: str) -> None:
+    """A small map of the iHY pinch with body contacts (frictionless, and not sliding): every
+    stable node keeps its bodies at least −0.1 mm apart, and the map records how many body
+    contacts each node holds."""
     from underact.manifold import map_manifold
 
-    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    grasp = _pinch("ihy-pinch", mode, "cylinder:diameter=20mm")
     root = underact.initial_grasp(grasp, squeeze=0.0013).equilibrium
     reach = map_manifold(grasp, root, step=0.0005, alpha_range=(-0.004, 0.004), max_nodes=80)
     stable = reach.stable
