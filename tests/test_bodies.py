@@ -215,6 +215,11 @@ def test_no_stable_node_of_a_bundled_hand_map_interpenetrates(mode: str) -> None
     assert stable.sum() > 10
     assert np.all(reach.clearance[stable] > -1e-4)
     assert reach.body_contacts.shape == reach.clearance.shape
+    # each node's clearance is the least gap of every pair there, touching or not
+    least = np.array([grasp.bodies.gaps(grasp.to_pinocchio(q)).min() for q in reach.q[stable]])
+    np.testing.assert_allclose(reach.clearance[stable], least, rtol=0, atol=1e-9)
+    if mode == "contact":  # (with friction the tips cannot slide over each other: none)
+        assert (reach.body_contacts[stable] > 0).any()
     assert reach.summary()["nodes"]["fingers_interpenetrating"] == 0
 
 

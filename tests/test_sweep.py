@@ -218,6 +218,9 @@ def test_local_cluster_rows_equal_each_design_alone(tmp_path: Path) -> None:
     # another setup in the same file is refused
     with pytest.raises(SweepFileError, match="map_step"):
         sweep(HAND, OBJECT, VARY_SMALL, out=out, map_step=0.002, bodies="ignore")
+    # and so is the same sweep with another body mode (its rows are of other mechanics)
+    with pytest.raises(SweepFileError, match="bodies"):
+        sweep(HAND, OBJECT, VARY_SMALL, out=out, **{**FAST, "bodies": "friction"})
 
 
 def test_local_workers_single_threaded_and_local_only(monkeypatch: pytest.MonkeyPatch) -> None:

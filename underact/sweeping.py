@@ -561,6 +561,8 @@ class SweepSetup:
             "max_friction": self.max_friction,
             "parameters": [v.address for v in self.variations],
             **({} if self.xacro_sha256 is None else {"xacro_sha256": self.xacro_sha256}),
+            # (the default left out: files written before the mode was recorded resume)
+            **({} if self.bodies == "contact" else {"bodies": self.bodies}),
         }
 
 

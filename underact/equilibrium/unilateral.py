@@ -113,11 +113,8 @@ def solve_unilateral(
             gaps = _gaps(p, r.q)
             k = int(np.argmin(gaps))
             if p.bodies:  # named by the shapes that touch at the solution (rows unchanged)
-                touching = tuple(bodies.touching(p.bodies, gaps))
-                for k, j in zip(p.bodies, touching, strict=True):  # (one group: one anchor)
-                    if bodies.groups[k] in anchors[i]:
-                        anchors[i][bodies.groups[j]] = anchors[i][bodies.groups[k]]
-                p = replace(p, bodies=touching)
+                # (each within its group: the anchors, kept by group, stay theirs)
+                p = replace(p, bodies=tuple(bodies.touching(p.bodies, gaps)))
                 r = replace(r, problem=p)
             r = replace(r, clearance=float(gaps[k]), clearance_pair=k)
             out[i] = r
