@@ -101,23 +101,37 @@ def finger(tmp_path_factory: pytest.TempPathFactory) -> Any:
     return underact.Grasp(hand, obj, bodies="friction"), underact.Grasp(hand, obj)
 
 
-def test_a_contact_that_cannot_slip_holds_no_tangent_row(finger: Any) -> None:
-    """The two-link finger pressed on the palm (tendon and gap rows: no motion left): the tip
-    cannot slip along the palm whatever the friction, its tangent row would repeat the other
-    two, and it is left out. The friction force of rigid bodies is not determined there; taken
-    as zero, the equilibrium is the frictionless closed form (test_body_mechanics)."""
+def test_a_finger_closed_onto_the_palm_with_friction_locks_its_tendon(finger: Any) -> None:
+    """The two-link finger closed by its tendon onto the palm: frictionless its tip slides
+    along the palm into the closed form of test_body_mechanics; with friction it sticks where
+    it touches, and with the tendon and gap rows on two joints its tangent row follows from
+    them with the tendon's: the tip would have to slip for the tendon to be pulled further, so
+    no equilibrium is found, and the failure says why in those terms."""
+    from underact.errors import UnderactError
+
     grasp, frictionless = finger
-    theta, tension, force = _pressed_finger(PRESSED)
-    eq = free_hand_equilibrium(grasp, np.array([PRESSED]), grasp.initial_guess())
-    assert eq.converged and len(eq.problem.bodies) == 1
-    (anchor,) = eq.problem.anchors
-    assert anchor.tangents == ()
-    np.testing.assert_allclose(eq.q[:2], theta, rtol=1e-8)
-    np.testing.assert_allclose(eq.mu[0], tension, rtol=1e-8)
-    np.testing.assert_allclose(eq.body_forces, [force], rtol=1e-8)
-    assert eq.body_shear[0].size == 0 and eq.body_friction[0] == 0.0
+    theta, _, _ = _pressed_finger(PRESSED)
     plain = free_hand_equilibrium(frictionless, np.array([PRESSED]), grasp.initial_guess())
-    np.testing.assert_allclose(eq.q, plain.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(plain.q[:2], theta, rtol=1e-8)
+    with pytest.raises(UnderactError, match="sticks where it touched and locks the inputs"):
+        free_hand_equilibrium(grasp, np.array([PRESSED]), grasp.initial_guess())
+
+
+def test_only_rows_implied_without_the_inputs_are_left_out() -> None:
+    """:meth:`BodyContacts.independent_tangents` on rows built here: a tangent row in the span
+    of the rows it is given (those that do not involve the inputs) is left out, one outside it
+    is kept, and of two tangents that together repeat one row, the second."""
+    from underact.bodies import BodyAnchor, BodyContacts
+
+    anchor = BodyAnchor(0, (1, 2), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ((1.0, 0, 0), (0, 1.0, 0)))
+    others = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+    implied = np.array([[2.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    kept = BodyContacts.independent_tangents(others, implied, anchor)
+    assert kept.tangents == ((0, 1.0, 0),)
+    free = np.array([[0.0, 0.0, 1.0, 1e-3], [0.0, 0.0, 2.0, 2e-3]])
+    assert BodyContacts.independent_tangents(others, free, anchor).tangents == ((1.0, 0, 0),)
+    nearly = np.array([[1.0, 1e-6, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])  # 1e-6 < 1e-4 outside
+    assert BodyContacts.independent_tangents(others, nearly, anchor).tangents == ((0, 1.0, 0),)
 
 
 @pytest.fixture(scope="module")

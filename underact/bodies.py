@@ -154,6 +154,9 @@ class BodyAnchor:
             hand, two orthogonal ones for a spatial hand; fewer where the other constraints
             already keep the contact from slipping along one (none: the contact holds as a
             frictionless one, its friction force zero).
+        locks: Whether, where it was set, a tangent row it holds followed from the other rows
+            with the inputs': sticking, the contact locks the inputs (it would have to slip for
+            them to change).
     """
 
     pair: int
@@ -161,6 +164,7 @@ class BodyAnchor:
     point_a: tuple[float, float, float]
     point_b: tuple[float, float, float]
     tangents: tuple[tuple[float, float, float], ...]
+    locks: bool = False
 
     def models(self) -> list[GapModel]:
         """Each tangent row as a :class:`GapModel` (``plane-point`` of radius 0: the tangent
@@ -181,6 +185,10 @@ class BodyAnchor:
     def with_tangents(self, keep: Sequence[int]) -> BodyAnchor:
         """The anchor holding only the tangents ``keep`` (indices)."""
         return replace(self, tangents=tuple(self.tangents[i] for i in keep))
+
+    def label(self, bodies: BodyContacts) -> str:
+        """The pair's label (:attr:`BodyPair.label`)."""
+        return bodies.pairs[self.pair].label
 
 
 @dataclass(frozen=True)
@@ -1098,9 +1106,15 @@ class BodyContacts:
         """``anchor`` with the tangents whose rows ``tangent_rows`` (one per tangent, as
         :meth:`anchor_rows` gives them) are independent of the rows ``others`` (m, ·) and of
         each other: the part of a row outside their span above :data:`TANGENT_INDEPENDENCE`
-        of its length. A tangent along which the other constraints already keep the contact
-        from slipping has no row: its friction force is not determined by the statics of rigid
-        bodies, and is taken as zero (the frictionless equilibrium holds there)."""
+        of its length.
+
+        ``others`` are the rows held that do not involve the actuator inputs (contacts,
+        closures, gaps, the tangent rows kept): a tangent along which they already keep the
+        contact from slipping, whatever the inputs do, has no row — its friction force is not
+        determined by the statics of rigid bodies and is taken as zero (the frictionless
+        equilibrium holds there). A tangent the inputs' rows are needed to imply keeps its
+        row: the contact then locks those inputs (no equilibrium at other inputs while it
+        sticks; docs/derivations.md, "Body contacts with friction")."""
         basis = _row_basis(others)
         keep = []
         for t, row in enumerate(tangent_rows):

@@ -119,6 +119,9 @@ def solve_unilateral(
             r = replace(r, clearance=float(gaps[k]), clearance_pair=k)
             out[i] = r
             if not r.converged:
+                locking = [a.label(bodies) for a in p.anchors if a.locks]
+                if locking:  # the physical cause first
+                    out[i] = replace(r, reason=f"{_locked(locking)}; {r.reason}")
                 continue
             held = set(p.bodies)
             held_groups = {bodies.groups[j] for j in held}
@@ -167,7 +170,8 @@ def _holding(
 ) -> EquilibriumProblem:
     """``p`` holding ``pairs``; with friction, each with the anchor of its group in
     ``anchors``, or one set at the configuration ``at`` (and kept in ``anchors``) holding the
-    tangents that the other rows leave free (:meth:`BodyContacts.independent_tangents`)."""
+    tangents that the rows not involving the inputs leave free
+    (:meth:`BodyContacts.independent_tangents`)."""
     g = p.grasp
     bodies = g.bodies
     if bodies is None or not g.body_friction:
@@ -183,14 +187,38 @@ def _holding(
         )
         state = g.state(at, order=1)
         rows = replace(p, bodies=pairs, anchors=so_far).constraint_jacobian(state)[:, p.free]
+        # the tendon rows left out: a contact that can slip only as the inputs change locks
+        # them (it keeps its tangent rows), not one that cannot slip at all
+        m_c = p.n_contact_rows
+        inputs = rows[m_c : m_c + len(g.tendons)]
+        rows = np.delete(rows, np.s_[m_c : m_c + len(g.tendons)], axis=0)
         for k in new:
             _, jac, _ = bodies.anchor_rows(at, q_pin, [fresh[k]])
             anchor = bodies.independent_tangents(rows, jac[:, p.free], fresh[k])
-            anchors[bodies.groups[k]] = anchor
             if anchor.tangents:
                 _, jac, _ = bodies.anchor_rows(at, q_pin, [anchor])
+                # implied with the inputs' rows: sticking, it locks them
+                with_inputs = bodies.independent_tangents(
+                    np.vstack([rows, inputs]), jac[:, p.free], anchor
+                )
+                anchor = replace(anchor, locks=len(with_inputs.tangents) < len(anchor.tangents))
                 rows = np.vstack([rows, jac[:, p.free]])
+            anchors[bodies.groups[k]] = anchor
     return replace(p, bodies=pairs, anchors=tuple(anchors[bodies.groups[k]] for k in pairs))
+
+
+def _locked(labels: list[str]) -> str:
+    """Why a problem holding contacts with friction that lock the inputs has no solution."""
+    return (
+        f"with friction, {', '.join(labels)} "
+        + (
+            "sticks where it touched and locks"
+            if len(labels) == 1
+            else "stick where they touched and lock"
+        )
+        + " the inputs: it would have to slip for them to change (--bodies contact lets it "
+        "slide)"
+    )
 
 
 def _one_per_group(bodies: BodyContacts, pairs: list[int], gaps: np.ndarray) -> tuple[int, ...]:
