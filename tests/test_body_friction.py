@@ -293,3 +293,25 @@ def test_a_contact_met_on_the_way_from_the_parent_is_set_where_it_touches(cradle
     assert on_the_way.converged and on_the_way.problem.bodies == (pair,)
     np.testing.assert_allclose(on_the_way.q, eq.q, rtol=0, atol=1e-9)
     assert np.abs(grasp.difference(eq.q, at_the_guess.q)).max() > 1e-5
+
+
+def test_a_report_loads_a_grasp_with_friction_step_by_step(
+    cradle: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``report --wrench`` with friction: the push is applied in equal steps from the initial
+    grasp (the contact set again at each), so the answer is the loading path's, converging as
+    the steps shrink (64 against 128 steps: 0.1 %), not the one solve's (anchored where the
+    straight path to the penetrating answer first touches: a friction force of the other
+    sign)."""
+    import underact.report as report
+
+    grasp, _, one_solve = cradle["friction"]
+    loaded = report.build_report(grasp, squeeze=0.002, wrench=PUSH, rules=False).equilibrium
+    monkeypatch.setattr(report, "FRICTION_LOADING_STEPS", 2 * report.FRICTION_LOADING_STEPS)
+    finer = report.build_report(grasp, squeeze=0.002, wrench=PUSH, rules=False).equilibrium
+    assert loaded.converged and finer.converged
+    assert loaded.problem.bodies == finer.problem.bodies == one_solve.problem.bodies
+    np.testing.assert_allclose(loaded.body_forces, finer.body_forces, rtol=1e-3)
+    np.testing.assert_allclose(loaded.body_shear[0], finer.body_shear[0], rtol=2e-3)
+    np.testing.assert_allclose(loaded.mu, finer.mu, rtol=1e-3)
+    assert float(loaded.body_shear[0][0]) * float(one_solve.body_shear[0][0]) < 0.0

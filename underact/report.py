@@ -8,7 +8,7 @@ the paper's units: mm, N, rad, mN·m).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -348,10 +348,7 @@ def build_report(
     eq = initial.equilibrium
     moved = np.any(da != 0.0) or (wrench is not None and np.any(np.asarray(wrench) != 0.0))
     if eq.converged and moved:
-        problem = build_equilibrium(
-            grasp, initial.alpha + da, guess=eq.q, wrench=wrench, settings=settings
-        )
-        eq = solve_equilibrium(problem)
+        eq = _load(grasp, initial.alpha, eq, da, wrench, settings)
     count = mobility(
         grasp,
         eq.q if eq.problem.use_contacts else initial.touch_q,
@@ -392,6 +389,45 @@ def build_report(
             held=eq.problem.bodies,
         ),
     )
+
+
+#: With friction at body contacts, ``--delta-alpha`` and ``--wrench`` are applied in this many
+#: equal steps from the initial grasp (a contact that sticks makes the answer depend on the
+#: loading path; in one step it would depend on where the solver meets the bodies). The
+#: re-anchoring at each step errs by O(1/steps): on the cradle of tests/test_body_friction.py
+#: under its push, 64 steps give its contact force within 0.02 % of 256 steps (16: 2 %).
+FRICTION_LOADING_STEPS = 64
+
+
+def _load(
+    grasp: Grasp,
+    alpha: FloatArray,
+    eq: Equilibrium,
+    delta_alpha: FloatArray,
+    wrench: Sequence[float] | None,
+    settings: SolverSettings | None,
+) -> Equilibrium:
+    """The equilibrium at ``alpha + delta_alpha`` under ``wrench``, from the initial grasp
+    ``eq``: in one solve, or with friction at body contacts loaded in
+    :data:`FRICTION_LOADING_STEPS` equal steps, each from the one before (its contacts set
+    where the step before left them: they roll without slipping along the way)."""
+    steps = FRICTION_LOADING_STEPS if grasp.body_friction else 1
+    w = None if wrench is None else np.asarray(wrench, dtype=float)
+    for k in range(1, steps + 1):
+        s = k / steps
+        problem = build_equilibrium(
+            grasp,
+            alpha + s * delta_alpha,
+            guess=eq.q,
+            wrench=None if w is None else s * w,
+            settings=settings,
+        )
+        eq = solve_equilibrium(problem)
+        if not eq.converged:
+            if steps > 1:
+                eq = replace(eq, reason=f"at {k} of {steps} loading steps: {eq.reason}")
+            break
+    return eq
 
 
 def _bodies_dict(g: Grasp, eq: Equilibrium, conv: Any) -> dict[str, Any]:
