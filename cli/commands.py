@@ -363,7 +363,7 @@ def mobility(args: argparse.Namespace) -> int:
     out.print(
         f"Grübler–Kutzbach mobility: hand {result.hand_dof} + object {result.object_dof} "
         f"− contacts {result.contact_dof_removed} {closures}− actuators {result.actuators}"
-        + (f" − body contacts {len(result.body_contacts)}" if result.body_contacts else "")
+        + (f" − body contacts {result.body_dof_removed}" if result.body_contacts else "")
         + f" = [bold]{result.grubler} DOF[/bold]"
     )
     for entry in result.couplings:

@@ -216,9 +216,19 @@ def _print_bodies(out: Any, d: dict[str, Any]) -> None:
     held = "; ".join(
         f"{literal(c['pair'])} gap {fmt(c['gap'], L, 3)}, force {fmt(c['force'], F)}"
         + (
-            f", friction force {fmt(c['shear'], F)} (friction cost "
-            + ("∞" if c["friction"] is None else f"{c['friction']:.3g}")
-            + ")"
+            (
+                f", friction force {fmt(math.hypot(*c['shear']), F)} (friction cost "
+                + ("∞" if c["friction"] is None else f"{c['friction']:.3g}")
+                + ")"
+                if c["shear"]
+                else ""
+            )
+            + (
+                ", friction force not determined (the other constraints keep it from slipping)"
+                if c["undetermined_tangents"]
+                else ""
+            )
+            + (", locks the tendons while it sticks" if c["locks_inputs"] else "")
             if "shear" in c
             else ""
         )

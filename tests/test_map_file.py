@@ -698,6 +698,8 @@ DAMAGED: list[tuple[str, Callable[..., Path], str]] = [
     ("inf in q", _set_value("q", (0, 0), np.inf), "q of node 0 is not finite"),
     ("NaN in a stable q", _set_value("q", (0, slice(None)), np.nan), "q of node 0 is not finite"),
     ("NaN alpha0", _set_value("alpha0", 0, np.nan), "alpha0 is not finite"),
+    ("NaN margin", _set_value("margin", 0, np.nan), "margin of stable node 0 is nan"),
+    ("-inf margin", _set_value("margin", 0, -np.inf), "margin of stable node 0 is -inf"),
     ("step differs", _array_change("step", lambda a: np.array(0.001)), "equal to meta"),
     ("parent too far", _set_value("parent", 3, 999), "parent of node 3 is 999"),
     ("parent negative", _set_value("parent", 3, -7), "parent of node 3 is -7"),
@@ -979,3 +981,16 @@ def test_a_negative_body_contact_count_is_refused(good: Path, tmp_path: Path) ->
     bad = write_zip(tmp_path / "bad.npz", contents)
     with pytest.raises(MapFileError, match=r"body_contacts of node .* allowed: a count ≥ 0"):
         ReachableMap.load(bad)
+
+
+def test_a_grasp_without_free_motion_is_kept_in_a_map_file(good: Path, tmp_path: Path) -> None:
+    """A stable node the constraints hold rigidly (no free motion: its reduced stiffness's
+    smallest eigenvalue is +inf, as for a pin-jointed hand whose fingertips press together)
+    is written and read back."""
+    contents = members(good)
+    margin = np.lib.format.read_array(io.BytesIO(contents["margin.npy"]))
+    margin[0] = np.inf
+    contents["margin.npy"] = npy(margin)
+    back = ReachableMap.load(write_zip(tmp_path / "rigid.npz", contents))
+    assert back.margin[0] == np.inf
+

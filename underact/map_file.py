@@ -823,9 +823,14 @@ def _check_values(arrays: Mapping[str, NDArray[Any]], layout: _Layout) -> None:
                 "NaN only for a node that did not converge, never in the map)"
             )
     for name in ("margin", "min_normal"):
-        bad = np.flatnonzero(stable & ~np.isfinite(arrays[name]))
+        # +inf: no free motion left (a grasp the constraints hold rigidly), or no contact
+        value = arrays[name]
+        bad = np.flatnonzero(stable & ~(np.isfinite(value) | (value == np.inf)))
         if bad.size:
-            raise _Invalid(f"{name} of stable node {int(bad[0])} is not finite")
+            raise _Invalid(
+                f"{name} of stable node {int(bad[0])} is {float(value[bad[0]])!r}; allowed: a "
+                "number or +inf (no free motion, or no contact)"
+            )
     held = arrays["body_contacts"]
     bad = np.flatnonzero(held < 0)
     if bad.size:

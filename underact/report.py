@@ -353,6 +353,7 @@ def build_report(
         grasp,
         eq.q if eq.problem.use_contacts else initial.touch_q,
         bodies=eq.problem.bodies if eq.problem.use_contacts else None,
+        anchors=eq.problem.anchors if eq.problem.use_contacts else None,
     )
     stability = analyse_stability(eq)
     sensitivity: Sensitivity | None = None
@@ -448,11 +449,19 @@ def _bodies_dict(g: Grasp, eq: Equilibrium, conv: Any) -> dict[str, Any]:
         for k, f in zip(eq.problem.bodies, eq.body_forces.tolist(), strict=True)
     ]
     if g.body_friction:  # the friction force along the tangents each holds, and its share
-        for entry, shear, cost in zip(
-            out["contacts"], eq.body_shear, eq.body_friction.tolist(), strict=True
+        for entry, shear, cost, anchor in zip(
+            out["contacts"],
+            eq.body_shear,
+            eq.body_friction.tolist(),
+            eq.problem.anchors,
+            strict=True,
         ):
-            entry["shear"] = conv(float(np.linalg.norm(shear)), "N")
+            entry["shear"] = [conv(float(s), "N") for s in shear]  # along each tangent held
             entry["friction"] = cost if np.isfinite(cost) else None
+            # tangents along which the other constraints keep it from slipping whatever the
+            # inputs do: no row, its friction force there not determined (taken as zero)
+            entry["undetermined_tangents"] = bodies.n_tangents - len(anchor.tangents)
+            entry["locks_inputs"] = anchor.locks
     k = int(np.argmin(gaps))
     out["clearance"] = {"distance": conv(float(gaps[k]), "m"), "pair": bodies.pairs[k].label}
     return out

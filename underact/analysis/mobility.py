@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from underact.bodies import BodyAnchor
 from underact.grasp import Grasp
 from underact.kinematics import FloatArray
 
@@ -51,6 +52,8 @@ class MobilityCount:
             removes one DOF in both counts (its row ``g = 0`` joins ``[Ω; A]``), and with
             friction (``bodies="friction"``) one more per tangent (1 planar, 2 spatial: its
             no-slip rows join too; the rank counts those the other rows already imply once).
+        body_dof_removed: The DOF the body contacts remove from the Grübler count (one each,
+            and with friction one more per tangent).
     """
 
     grubler: int
@@ -71,6 +74,7 @@ class MobilityCount:
     closure_dof_removed: int = 0
     couplings: list[dict[str, object]] = field(default_factory=list)
     body_contacts: list[str] = field(default_factory=list)
+    body_dof_removed: int = 0
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready dictionary."""
@@ -96,6 +100,7 @@ def mobility(
     contacts_closed: bool = True,
     rtol: float = 1e-9,
     bodies: Sequence[int] | None = None,
+    anchors: Sequence[BodyAnchor] | None = None,
 ) -> MobilityCount:
     """Count the mobility of ``grasp`` at configuration ``q``.
 
@@ -106,11 +111,14 @@ def mobility(
         rtol: Singular values below ``rtol · σ_max`` count as zero.
         bodies: The body pairs in contact at ``q`` (an equilibrium's ``problem.bodies``);
             ``None``: those whose gap is within ``START_GAP`` of zero there.
+        anchors: With friction, their anchors (an equilibrium's ``problem.anchors``: the
+            tangent rows it holds); ``None``: each set at ``q`` with every tangent.
     """
     g, hand_dof, object_dof, removed, actuators = grubler_count(grasp)
     state = grasp.state(q, order=1)
     jac = grasp.constraint_jacobian(state)
     held: list[int] = []
+    body_removed = 0
     pairs = grasp.bodies
     if pairs is not None:
         if bodies is None:
@@ -122,11 +130,13 @@ def mobility(
         if held:
             q_pin = grasp.to_pinocchio(q)
             jac = np.vstack([jac, pairs.rows(q, q_pin, held, 1)[1]])
-            g -= len(held)
+            body_removed = len(held)
             if grasp.body_friction:  # a contact that does not slide: its tangent rows too
-                anchors = [pairs.anchor(q_pin, k) for k in held]
+                if anchors is None or len(anchors) != len(held):
+                    anchors = [pairs.anchor(q_pin, k) for k in held]
                 jac = np.vstack([jac, pairs.anchor_rows(q, q_pin, anchors)[1]])
-                g -= len(held) * pairs.n_tangents
+                body_removed += sum(len(a.tangents) for a in anchors)
+            g -= body_removed
     n = grasp.nv
     rows = jac.shape[0]
     sv = np.linalg.svd(jac, compute_uv=False) if rows else np.zeros(0)
@@ -153,4 +163,5 @@ def mobility(
         closure_dof_removed=grasp.closures.dof_removed,
         couplings=grasp.closures.describe(),
         body_contacts=[pairs.pairs[k].label for k in held] if pairs is not None else [],
+        body_dof_removed=body_removed,
     )

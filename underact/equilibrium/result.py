@@ -21,7 +21,7 @@ from underact.errors import UnderactError
 from underact.kinematics import KinematicState
 
 FloatArray = NDArray[np.float64]
-#: A body contact's friction force [N] at most this is none (its friction cost is 0).
+#: A friction force [N] at most this, at a body contact that does not push, is none.
 _SHEAR_TOL = 1e-9
 IndexArray = NDArray[np.int64]
 
@@ -200,14 +200,13 @@ class Equilibrium:
 
     @property
     def body_friction(self) -> FloatArray:
-        """For each body pair held, the friction it needs, ``|shear| / f`` (0 without shear;
-        ``inf`` where it shears without pushing)."""
+        """For each body pair held, the friction it needs, ``|shear| / f`` (0 without a tangent
+        row; where it does not push, ``inf`` if it shears, else 0)."""
         forces = self.body_forces
         out = np.zeros(len(forces))
         for k, (f, shear) in enumerate(zip(forces.tolist(), self.body_shear, strict=True)):
             t = float(np.linalg.norm(shear))
-            if t > _SHEAR_TOL:
-                out[k] = t / f if f > 0.0 else np.inf
+            out[k] = t / f if f > 0.0 else (np.inf if t > _SHEAR_TOL else 0.0)
         return out
 
     @property
