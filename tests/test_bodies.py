@@ -325,6 +325,109 @@ def test_fingertips_squeezed_together_buckle_to_either_side(buckled_pinch: Any) 
     np.testing.assert_allclose(mirrored.body_forces, eq.body_forces, rtol=1e-7)
 
 
+def test_a_squeeze_step_in_which_fingers_meet_is_cut_without_solving_on(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A squeeze step longer than the shortest in which the fingertips start to touch is cut
+    as soon as its first solution (the pairs held before) has them through each other, not
+    after solving again with them held (past the buckling that solve takes 30 to 100 slow
+    iterations, only for the step to be cut): the 20 mm pinch squeezed 1.6 mm takes that path
+    and gets, bit for bit, what solving every step in full gets."""
+    from underact import grasping
+    from underact.bodies import ADD_GAP
+    from underact.equilibrium import build_equilibrium, solve_equilibrium
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    apart = underact.initial_grasp(grasp, squeeze=0.0015)  # the fingertips apart
+    assert not apart.equilibrium.problem.bodies
+    problem = build_equilibrium(
+        grasp, apart.alpha_touch + apart.closing * 0.0016, guess=apart.equilibrium.q
+    )
+    stopped, begins = grasping._squeeze_step(problem, cut=True)
+    assert begins and stopped.converged and stopped.clearance < -ADD_GAP
+    assert not stopped.problem.bodies
+    full = solve_equilibrium(problem)  # the step solved on: the fingertips pressed together
+    assert full.converged and full.problem.bodies and full.clearance > -1e-9
+    whole, begins = grasping._squeeze_step(problem, cut=False)  # a step too short to cut
+    assert not begins and np.array_equal(whole.q, full.q)
+
+    real = grasping._squeeze_step
+    began = []
+
+    def spy(problem: Any, *, cut: bool, max_iterations: int | None = None) -> Any:
+        out = real(problem, cut=cut, max_iterations=max_iterations)
+        began.append(out[1])
+        return out
+
+    monkeypatch.setattr(grasping, "_squeeze_step", spy)
+    fast = underact.initial_grasp(grasp, squeeze=0.0016)
+    assert any(began)
+    monkeypatch.setattr(
+        grasping,
+        "_squeeze_step",
+        lambda problem, *, cut, max_iterations=None: (solve_equilibrium(problem), False),
+    )
+    slow = underact.initial_grasp(grasp, squeeze=0.0016)
+    assert fast.equilibrium.problem.bodies == slow.equilibrium.problem.bodies != ()
+    np.testing.assert_array_equal(fast.equilibrium.q, slow.equilibrium.q)
+    np.testing.assert_array_equal(fast.equilibrium.mu, slow.equilibrium.mu)
+    np.testing.assert_array_equal(fast.equilibrium.body_forces, slow.equilibrium.body_forces)
+    assert fast.squeeze_reached == slow.squeeze_reached and fast.gave_way is slow.gave_way is None
+
+
+def test_a_squeeze_step_past_the_buckling_gives_way_after_a_brief_solve(
+    buckled_pinch: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The step toward the buckling of the 20 mm pinch (its chord of λ reaches zero within
+    reach) is solved for :data:`~underact.grasping.CROSSING_ITERATIONS` only: its last iterate
+    is then on the unstable branch (the constraints met, ``Zᵀ S Z`` indefinite), where the solve
+    in full fails after many more iterations, and the continuation switches branch at once.
+    A brief solve that converges is the full one, with the settings' own. The squeeze to
+    1.65 mm gives, bit for bit, what it gives with the steps solved in full."""
+    from underact import grasping
+    from underact.equilibrium import SolverSettings, build_equilibrium
+
+    grasp, start = buckled_pinch
+    gave = start.gave_way
+    assert gave is not None
+    below = underact.initial_grasp(grasp, squeeze=gave.squeeze_before)  # the symmetric branch
+    assert below.gave_way is None and below.equilibrium.problem.bodies
+    problem = build_equilibrium(
+        grasp, below.alpha_touch + below.closing * gave.squeeze_after, guess=below.equilibrium.q
+    )
+    cap = grasping.CROSSING_ITERATIONS
+    brief, begins = grasping._squeeze_step(problem, cut=True, max_iterations=cap)
+    assert not brief.converged and not begins and brief.iterations == cap
+    assert brief.constraint_violation < 1e-11 and grasping._past_stability(brief)
+    full, _ = grasping._squeeze_step(problem, cut=True)
+    assert not full.converged and full.iterations > cap
+    # converged within the cap: the full solve, with the full settings
+    on = build_equilibrium(
+        grasp, below.alpha_touch + below.closing * 0.0016, guess=below.equilibrium.q
+    )
+    quick, _ = grasping._squeeze_step(on, cut=True, max_iterations=cap)
+    assert quick.converged and quick.settings == SolverSettings() == on.settings
+    whole, _ = grasping._squeeze_step(on, cut=True)
+    assert quick.iterations == whole.iterations and np.array_equal(quick.q, whole.q)
+
+    real = grasping._squeeze_step
+    stops = []
+
+    def spy(problem: Any, *, cut: bool, max_iterations: int | None = None) -> Any:
+        out = real(problem, cut=cut, max_iterations=max_iterations)
+        stops.append(max_iterations is not None and out[0].iterations == max_iterations)
+        return out
+
+    monkeypatch.setattr(grasping, "_squeeze_step", spy)
+    fast = underact.initial_grasp(grasp, squeeze=0.00165)
+    assert any(stops)
+    monkeypatch.setattr(grasping, "CROSSING_ITERATIONS", SolverSettings().max_iterations)
+    slow = underact.initial_grasp(grasp, squeeze=0.00165)
+    assert fast.gave_way == slow.gave_way and fast.gave_way is not None
+    np.testing.assert_array_equal(fast.equilibrium.q, slow.equilibrium.q)
+    np.testing.assert_array_equal(fast.equilibrium.mu, slow.equilibrium.mu)
+
+
 def test_steps_of_rows_with_numbers_that_are_not_finite_fail_alone() -> None:
     """A row whose Jacobian is not finite (a body pair without a distance) gets no step and a
     reason; the other rows of the batch get theirs."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from underact.equilibrium import (
     Equilibrium,
     EquilibriumNotFound,
+    EquilibriumProblem,
     SolverSettings,
     build_equilibrium,
     solve_equilibrium,
@@ -385,19 +386,38 @@ def initial_grasp(
     while done < squeeze * (1 - 1e-12):
         step = min(step, squeeze - done)
         alpha = alpha_touch + closing * (done + step)
-        result = solve_equilibrium(build_equilibrium(grasp, alpha, guess=q, settings=settings))
-        accepted = result.converged and not (
-            _new_contact(grasp, reached, result) and step > shortest
+        problem = build_equilibrium(grasp, alpha, guess=q, settings=settings)
+        # a step toward a loss of stability (the failed step's test, made before the solve: the
+        # chord of λ reaches zero within reach of it) is solved briefly first, and where that
+        # stops on the unstable branch past it, the continuation switches branch at once
+        crossing = (
+            _stability_crossing((done_before, before), (done, reached), done + step)
+            if gave_way is None and before is not touch
+            else None
         )
-        if not result.converged and gave_way is None and before is not touch:
-            crossing = _stability_crossing((done_before, before), (done, reached), done + step)
-            past = None if crossing is None else _give_way(grasp, reached, alpha, settings)
-            if crossing is not None and past is not None:  # on along the branch past it
-                eigenvalue, zero_at = crossing
-                gave_way = GaveWay(
-                    done, done + step, eigenvalue, zero_at, bool(reached.problem.bodies)
-                )
-                result, accepted = past, True
+        cut = step > shortest
+        result, begins = _squeeze_step(
+            problem, cut=cut, max_iterations=None if crossing is None else CROSSING_ITERATIONS
+        )
+        past = None
+        if crossing is not None and not result.converged:
+            stopped = result.iterations >= CROSSING_ITERATIONS  # by the cap, not a failure
+            tried = not stopped or _past_stability(result)
+            past = _give_way(grasp, reached, alpha, settings) if tried else None
+            if past is None and stopped:  # the solve in full (and the failed step's test)
+                result, begins = _squeeze_step(problem, cut=cut)
+                if not (result.converged or tried):
+                    past = _give_way(grasp, reached, alpha, settings)
+        if crossing is not None and past is not None:  # on along the branch past it
+            eigenvalue, zero_at = crossing
+            gave_way = GaveWay(done, done + step, eigenvalue, zero_at, bool(reached.problem.bodies))
+            result, accepted = past, True
+        else:
+            accepted = (
+                result.converged
+                and not begins
+                and not (_new_contact(grasp, reached, result) and cut)
+            )
         if accepted:
             done_before, done = done, done + step
             q, before, reached = result.q, reached, result
@@ -434,6 +454,42 @@ def initial_grasp(
 GIVE_WAY_STEPS = (0.1, 0.01)
 
 
+def _squeeze_step(
+    problem: EquilibriumProblem, *, cut: bool, max_iterations: int | None = None
+) -> tuple[Equilibrium, bool]:
+    """The equilibrium of one squeeze step, and whether a body contact begins in it.
+
+    ``cut``: the step would be cut where a body contact begins (it is longer than the
+    shortest), so the solve stops at the first solution that a pair of two bodies not held
+    penetrates (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``stop_entering``)
+    instead of solving again with the pair held from where it first touches; that result
+    (converged, penetrating) is returned with ``True``. Past a buckling the solve holding the
+    new pair starts on the unstable symmetric branch and takes 30 to 100 SQP iterations of
+    about 10 ms (the QP steps go to ProxSuite, the line search cuts them 2¹² times), only for
+    the step to be cut. Otherwise the result is :func:`solve_equilibrium`'s, and ``False``.
+
+    ``max_iterations``: fewer SQP iterations than the settings' (a step toward a loss of
+    stability, :data:`CROSSING_ITERATIONS`). A solve that converges or fails within them is
+    the one the settings give, iterate for iterate, and is returned with their settings.
+    """
+    cap = problem.settings.max_iterations if max_iterations is None else max_iterations
+    solved = problem
+    if cap < problem.settings.max_iterations:
+        solved = replace(problem, settings=replace(problem.settings, max_iterations=cap))
+    if not cut or problem.grasp.bodies is None:
+        result, begins = solve_equilibrium(solved), False
+    else:
+        from underact.bodies import ADD_GAP
+        from underact.equilibrium.unilateral import solve_unilateral
+
+        result = solve_unilateral([solved], single=True, stop_entering=True)[0]
+        begins = bool(result.converged and result.clearance < -ADD_GAP)
+    if solved is not problem and (result.converged or result.iterations < cap):
+        # converged, or failed, within the iterations given: the settings' solve
+        result = replace(result, problem=replace(result.problem, settings=problem.settings))
+    return result, begins
+
+
 def _new_contact(grasp: Grasp, reached: Equilibrium, result: Equilibrium) -> bool:
     """Whether ``result`` holds a body contact (two bodies: a group of pairs) that ``reached``
     does not."""
@@ -467,11 +523,32 @@ def _stability_crossing(
     return (lam_r, zero_at) if zero_at <= reach else None
 
 
+#: SQP iterations of a squeeze step toward a loss of stability (:func:`initial_grasp`: one the
+#: chord of the smallest eigenvalue of ``Zᵀ S Z`` reaches zero within :data:`CROSSING_STEPS`
+#: steps of) before its last iterate is looked at. On the branch followed such a step
+#: converges in 2 or 3 iterations up to the zero (the iHY pinch on 20 mm: 3 at
+#: λ = 2.4·10⁻⁵ N·m/rad, 1.6054 mm). Past it, 2 iterations reach the unstable branch (the
+#: constraints met to 10⁻¹², ``Zᵀ S Z`` indefinite: −0.047 N·m/rad at 1.612 mm), a saddle the
+#: SQP leaves in 6 to 100 iterations of 10 to 60 ms (its QP steps, their reduced Hessian
+#: shifted to the curvature floor, leave the box by radians: ProxSuite's, cut 2¹² times by the
+#: line search), failing or on a side rounding picks.
+CROSSING_ITERATIONS = 4
+
 #: How many steps the size of the failed one the extrapolated zero of the smallest eigenvalue
 #: may lie beyond the last equilibrium for :func:`initial_grasp` to take the failure as a loss
 #: of stability (measured: the iHY pinch with 134 mN·m/rad proximal springs falls from 0.039 to
 #: 0.025 N·m/rad in 5 µm of squeeze and fails 7 µm on, its chord's zero 9 µm on).
 CROSSING_STEPS = 3.0
+
+
+def _past_stability(result: Equilibrium) -> bool:
+    """Whether the last iterate of an unconverged solve has lost its stability: ``Zᵀ S Z``
+    there, its constraints independent, has a negative eigenvalue (the unstable branch past a
+    buckling, where :func:`initial_grasp` switches branch without solving on)."""
+    from underact.analysis.stability import stability_core
+
+    core = stability_core([result])
+    return bool(core.independent[0] and core.smallest_eigenvalue[0] < 0.0)
 
 
 def _give_way(

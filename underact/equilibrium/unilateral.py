@@ -50,11 +50,15 @@ def solve_unilateral(
     *,
     single: bool = False,
     starts: Sequence[tuple[int, ...] | None] | None = None,
+    stop_entering: bool = False,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
     ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
     ``starts``: for each problem the pairs it starts holding, exactly (``None``: step 1 of the
-    module), such as those of a map node's parent still pushing at the node to first order."""
+    module), such as those of a map node's parent still pushing at the node to first order;
+    ``stop_entering``: a problem whose solution a pair penetrates (step 2) is not solved again
+    but returned as it is, converged with a ``clearance`` below −``ADD_GAP`` (a caller that
+    only needs to know that a contact begins, such as a continuation step to be cut)."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
     n = len(problems)
@@ -110,6 +114,8 @@ def solve_unilateral(
                 if bodies.groups[j] not in held_groups
             ]
             if entering:
+                if stop_entering:
+                    continue  # returned as it is: a contact begins here
                 entering, guess = _first_to_touch(p, problems[i].guess, r.q, entering)
                 entering = list(_one_per_group(bodies, entering, gaps))
                 new = tuple(sorted(held | set(entering)))
