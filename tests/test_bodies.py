@@ -428,6 +428,43 @@ def test_a_squeeze_step_past_the_buckling_gives_way_after_a_brief_solve(
     np.testing.assert_array_equal(fast.equilibrium.mu, slow.equilibrium.mu)
 
 
+def test_a_squeeze_step_onto_the_unstable_branch_is_cut_after_a_brief_solve(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Squeezed 1.61 mm, the 20 mm pinch steps from 1.6003 mm to 1.61 mm, past the zero of λ
+    (1.6054 mm) that the chord over its last two steps does not see yet (λ falls faster once
+    the fingertips press). The brief solve stops on the unstable branch and the step is cut
+    without the solve in full (which fails after 100 iterations, about 2 s). The next step
+    toward the zero sees the crossing, stops there too, and gives way: the object turns
+    0.074 rad."""
+    from underact import grasping
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    real = grasping._squeeze_step
+    calls = []
+
+    def spy(problem: Any, *, cut: bool, max_iterations: int | None = None) -> Any:
+        out = real(problem, cut=cut, max_iterations=max_iterations)
+        calls.append((problem, max_iterations, out[0]))
+        return out
+
+    monkeypatch.setattr(grasping, "_squeeze_step", spy)
+    start = underact.initial_grasp(grasp, squeeze=0.00161)
+    cap = grasping.CROSSING_ITERATIONS
+    stopped = [
+        (problem, r)
+        for problem, most, r in calls
+        if most == cap and not r.converged and r.iterations == cap
+    ]
+    assert len(stopped) == 2 and all(grasping._past_stability(r) for _, r in stopped)
+    assert not any(problem is stopped[0][0] for problem, most, _ in calls if most is None)
+    gave = start.gave_way
+    assert gave is not None and gave.body_contact
+    assert 0.0016 < gave.squeeze_before < gave.zero_at < gave.squeeze_after < 0.00161
+    eq = start.equilibrium
+    assert eq.converged and abs(eq.q[grasp.object_q][2] - 0.0741) < 5e-4
+
+
 def test_steps_of_rows_with_numbers_that_are_not_finite_fail_alone() -> None:
     """A row whose Jacobian is not finite (a body pair without a distance) gets no step and a
     reason; the other rows of the batch get theirs."""

@@ -25,6 +25,7 @@ from underact.equilibrium import (
     EquilibriumNotFound,
     EquilibriumProblem,
     SolverSettings,
+    Status,
     build_equilibrium,
     solve_equilibrium,
 )
@@ -387,26 +388,29 @@ def initial_grasp(
         step = min(step, squeeze - done)
         alpha = alpha_touch + closing * (done + step)
         problem = build_equilibrium(grasp, alpha, guess=q, settings=settings)
-        # a step toward a loss of stability (the failed step's test, made before the solve: the
-        # chord of λ reaches zero within reach of it) is solved briefly first, and where that
-        # stops on the unstable branch past it, the continuation switches branch at once
+        # before a branch switch every step is solved briefly first: where that stops on an
+        # unstable branch, a step toward a loss of stability (the failed step's test, made on
+        # the squeeze aimed at: the chord of λ reaches zero within reach of it) switches
+        # branch at once, and another step is cut without the solve in full
+        brief = gave_way is None and before is not touch
         crossing = (
             _stability_crossing((done_before, before), (done, reached), done + step)
-            if gave_way is None and before is not touch
+            if brief
             else None
         )
         cut = step > shortest
         result, begins = _squeeze_step(
-            problem, cut=cut, max_iterations=None if crossing is None else CROSSING_ITERATIONS
+            problem, cut=cut, max_iterations=CROSSING_ITERATIONS if brief else None
         )
         past = None
-        if crossing is not None and not result.converged:
-            stopped = result.iterations >= CROSSING_ITERATIONS  # by the cap, not a failure
-            tried = not stopped or _past_stability(result)
-            past = _give_way(grasp, reached, alpha, settings) if tried else None
-            if past is None and stopped:  # the solve in full (and the failed step's test)
+        if brief and not result.converged:
+            stopped = result.status is Status.MAX_ITERATIONS  # by the cap, not a failure
+            unstable = stopped and _past_stability(result)
+            if crossing is not None and (unstable or not stopped):
+                past = _give_way(grasp, reached, alpha, settings)
+            if past is None and stopped and not (unstable and cut):  # the solve in full
                 result, begins = _squeeze_step(problem, cut=cut)
-                if not (result.converged or tried):
+                if crossing is not None and not (result.converged or unstable):
                     past = _give_way(grasp, reached, alpha, settings)
         if crossing is not None and past is not None:  # on along the branch past it
             eigenvalue, zero_at = crossing
@@ -468,9 +472,10 @@ def _squeeze_step(
     about 10 ms (the QP steps go to ProxSuite, the line search cuts them 2¹² times), only for
     the step to be cut. Otherwise the result is :func:`solve_equilibrium`'s, and ``False``.
 
-    ``max_iterations``: fewer SQP iterations than the settings' (a step toward a loss of
-    stability, :data:`CROSSING_ITERATIONS`). A solve that converges or fails within them is
-    the one the settings give, iterate for iterate, and is returned with their settings.
+    ``max_iterations``: fewer SQP iterations than the settings' (the brief solve of a step
+    before a branch switch, :data:`CROSSING_ITERATIONS`). A solve that converges or fails
+    within them is the one the settings give, iterate for iterate, and is returned with their
+    settings.
     """
     cap = problem.settings.max_iterations if max_iterations is None else max_iterations
     solved = problem
@@ -484,7 +489,7 @@ def _squeeze_step(
 
         result = solve_unilateral([solved], single=True, stop_entering=True)[0]
         begins = bool(result.converged and result.clearance < -ADD_GAP)
-    if solved is not problem and (result.converged or result.iterations < cap):
+    if solved is not problem and result.status is not Status.MAX_ITERATIONS:
         # converged, or failed, within the iterations given: the settings' solve
         result = replace(result, problem=replace(result.problem, settings=problem.settings))
     return result, begins
@@ -523,15 +528,14 @@ def _stability_crossing(
     return (lam_r, zero_at) if zero_at <= reach else None
 
 
-#: SQP iterations of a squeeze step toward a loss of stability (:func:`initial_grasp`: one the
-#: chord of the smallest eigenvalue of ``Zᵀ S Z`` reaches zero within :data:`CROSSING_STEPS`
-#: steps of) before its last iterate is looked at. On the branch followed such a step
-#: converges in 2 or 3 iterations up to the zero (the iHY pinch on 20 mm: 3 at
-#: λ = 2.4·10⁻⁵ N·m/rad, 1.6054 mm). Past it, 2 iterations reach the unstable branch (the
-#: constraints met to 10⁻¹², ``Zᵀ S Z`` indefinite: −0.047 N·m/rad at 1.612 mm), a saddle the
-#: SQP leaves in 6 to 100 iterations of 10 to 60 ms (its QP steps, their reduced Hessian
-#: shifted to the curvature floor, leave the box by radians: ProxSuite's, cut 2¹² times by the
-#: line search), failing or on a side rounding picks.
+#: SQP iterations of a squeeze step before a branch switch (:func:`initial_grasp`) after which
+#: its last iterate is looked at before it is solved in full. Such steps converge in 2 to 4
+#: iterations up to the loss of stability (the iHY pinch on 20 mm: 3 at λ = 2.4·10⁻⁵ N·m/rad,
+#: 1.6054 mm). Past it, 2 iterations reach the unstable branch (the constraints met to 10⁻¹²,
+#: ``Zᵀ S Z`` indefinite: −0.047 N·m/rad at 1.612 mm), a saddle the SQP leaves in 6 to 100
+#: iterations of 10 to 60 ms (its QP steps, their reduced Hessian shifted to the curvature
+#: floor, leave the box by radians: ProxSuite's, cut 2¹² times by the line search), failing or
+#: on a side rounding picks.
 CROSSING_ITERATIONS = 4
 
 #: How many steps the size of the failed one the extrapolated zero of the smallest eigenvalue
@@ -542,13 +546,21 @@ CROSSING_STEPS = 3.0
 
 
 def _past_stability(result: Equilibrium) -> bool:
-    """Whether the last iterate of an unconverged solve has lost its stability: ``Zᵀ S Z``
-    there, its constraints independent, has a negative eigenvalue (the unstable branch past a
-    buckling, where :func:`initial_grasp` switches branch without solving on)."""
+    """Whether the last iterate of an unconverged solve is on an unstable branch: its
+    constraints met (to :data:`ON_CONSTRAINTS`) and independent, and ``Zᵀ S Z`` there with a
+    negative eigenvalue (the saddle past a buckling, which :func:`initial_grasp` does not
+    solve on)."""
     from underact.analysis.stability import stability_core
 
+    if not result.constraint_violation <= ON_CONSTRAINTS:
+        return False
     core = stability_core([result])
     return bool(core.independent[0] and core.smallest_eigenvalue[0] < 0.0)
+
+
+#: Largest constraint violation [m, rad] of an iterate taken as on the constraints by
+#: :func:`_past_stability` (the saddle past the iHY pinch's buckling is reached to 10⁻¹²).
+ON_CONSTRAINTS = 1e-9
 
 
 def _give_way(
