@@ -554,7 +554,10 @@ def _past_stability(result: Equilibrium) -> bool:
 
     if not result.constraint_violation <= ON_CONSTRAINTS:
         return False
-    core = stability_core([result])
+    try:
+        core = stability_core([result])
+    except np.linalg.LinAlgError:  # numbers that are not finite: no judgement, solve on
+        return False
     return bool(core.independent[0] and core.smallest_eigenvalue[0] < 0.0)
 
 
