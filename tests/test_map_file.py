@@ -993,4 +993,3 @@ def test_a_grasp_without_free_motion_is_kept_in_a_map_file(good: Path, tmp_path:
     contents["margin.npy"] = npy(margin)
     back = ReachableMap.load(write_zip(tmp_path / "rigid.npz", contents))
     assert back.margin[0] == np.inf
-

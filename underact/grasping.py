@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +23,9 @@ from numpy.typing import NDArray
 from underact.equilibrium import (
     Equilibrium,
     EquilibriumNotFound,
+    EquilibriumProblem,
     SolverSettings,
+    Status,
     build_equilibrium,
     solve_equilibrium,
 )
@@ -385,19 +387,41 @@ def initial_grasp(
     while done < squeeze * (1 - 1e-12):
         step = min(step, squeeze - done)
         alpha = alpha_touch + closing * (done + step)
-        result = solve_equilibrium(build_equilibrium(grasp, alpha, guess=q, settings=settings))
-        accepted = result.converged and not (
-            _new_contact(grasp, reached, result) and step > shortest
+        problem = build_equilibrium(grasp, alpha, guess=q, settings=settings)
+        # before a branch switch every step is solved briefly first: where that stops on an
+        # unstable branch, a step toward a loss of stability (the failed step's test, made on
+        # the squeeze aimed at: the chord of λ reaches zero within reach of it) switches
+        # branch at once, and another step is cut without the solve in full
+        brief = gave_way is None and before is not touch
+        crossing = (
+            _stability_crossing((done_before, before), (done, reached), done + step)
+            if brief
+            else None
         )
-        if not result.converged and gave_way is None and before is not touch:
-            crossing = _stability_crossing((done_before, before), (done, reached), done + step)
-            past = None if crossing is None else _give_way(grasp, reached, alpha, settings)
-            if crossing is not None and past is not None:  # on along the branch past it
-                eigenvalue, zero_at = crossing
-                gave_way = GaveWay(
-                    done, done + step, eigenvalue, zero_at, bool(reached.problem.bodies)
-                )
-                result, accepted = past, True
+        cut = step > shortest
+        result, begins = _squeeze_step(
+            problem, cut=cut, max_iterations=CROSSING_ITERATIONS if brief else None
+        )
+        past = None
+        if brief and not result.converged:
+            stopped = result.status is Status.MAX_ITERATIONS  # by the cap, not a failure
+            unstable = stopped and _past_stability(result)
+            if crossing is not None and (unstable or not stopped):
+                past = _give_way(grasp, reached, alpha, settings)
+            if past is None and stopped and not (unstable and cut):  # the solve in full
+                result, begins = _squeeze_step(problem, cut=cut)
+                if crossing is not None and not (result.converged or unstable):
+                    past = _give_way(grasp, reached, alpha, settings)
+        if crossing is not None and past is not None:  # on along the branch past it
+            eigenvalue, zero_at = crossing
+            gave_way = GaveWay(done, done + step, eigenvalue, zero_at, bool(reached.problem.bodies))
+            result, accepted = past, True
+        else:
+            accepted = (
+                result.converged
+                and not begins
+                and not (_new_contact(grasp, reached, result) and cut)
+            )
         if accepted:
             done_before, done = done, done + step
             q, before, reached = result.q, reached, result
@@ -434,6 +458,43 @@ def initial_grasp(
 GIVE_WAY_STEPS = (0.1, 0.01)
 
 
+def _squeeze_step(
+    problem: EquilibriumProblem, *, cut: bool, max_iterations: int | None = None
+) -> tuple[Equilibrium, bool]:
+    """The equilibrium of one squeeze step, and whether a body contact begins in it.
+
+    ``cut``: the step would be cut where a body contact begins (it is longer than the
+    shortest), so the solve stops at the first solution that a pair of two bodies not held
+    penetrates (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``stop_entering``)
+    instead of solving again with the pair held from where it first touches; that result
+    (converged, penetrating) is returned with ``True``. Past a buckling the solve holding the
+    new pair starts on the unstable symmetric branch and takes 30 to 100 SQP iterations of
+    about 10 ms (the QP steps go to ProxSuite, the line search cuts them 2¹² times), only for
+    the step to be cut. Otherwise the result is :func:`solve_equilibrium`'s, and ``False``.
+
+    ``max_iterations``: fewer SQP iterations than the settings' (the brief solve of a step
+    before a branch switch, :data:`CROSSING_ITERATIONS`). A solve that converges or fails
+    within them is the one the settings give, iterate for iterate, and is returned with their
+    settings.
+    """
+    cap = problem.settings.max_iterations if max_iterations is None else max_iterations
+    solved = problem
+    if cap < problem.settings.max_iterations:
+        solved = replace(problem, settings=replace(problem.settings, max_iterations=cap))
+    if not cut or problem.grasp.bodies is None:
+        result, begins = solve_equilibrium(solved), False
+    else:
+        from underact.bodies import ADD_GAP
+        from underact.equilibrium.unilateral import solve_unilateral
+
+        result = solve_unilateral([solved], single=True, stop_entering=True)[0]
+        begins = bool(result.converged and result.clearance < -ADD_GAP)
+    if solved is not problem and result.status is not Status.MAX_ITERATIONS:
+        # converged, or failed, within the iterations given: the settings' solve
+        result = replace(result, problem=replace(result.problem, settings=problem.settings))
+    return result, begins
+
+
 def _new_contact(grasp: Grasp, reached: Equilibrium, result: Equilibrium) -> bool:
     """Whether ``result`` holds a body contact (two bodies: a group of pairs) that ``reached``
     does not."""
@@ -467,11 +528,42 @@ def _stability_crossing(
     return (lam_r, zero_at) if zero_at <= reach else None
 
 
+#: SQP iterations of a squeeze step before a branch switch (:func:`initial_grasp`) after which
+#: its last iterate is looked at before it is solved in full. Such steps converge in 2 to 4
+#: iterations up to the loss of stability (the iHY pinch on 20 mm: 3 at λ = 2.4·10⁻⁵ N·m/rad,
+#: 1.6054 mm). Past it, 2 iterations reach the unstable branch (the constraints met to 10⁻¹²,
+#: ``Zᵀ S Z`` indefinite: −0.047 N·m/rad at 1.612 mm), a saddle the SQP leaves in 6 to 100
+#: iterations of 10 to 60 ms (its QP steps, their reduced Hessian shifted to the curvature
+#: floor, leave the box by radians: ProxSuite's, cut 2¹² times by the line search), failing or
+#: on a side rounding picks.
+CROSSING_ITERATIONS = 4
+
 #: How many steps the size of the failed one the extrapolated zero of the smallest eigenvalue
 #: may lie beyond the last equilibrium for :func:`initial_grasp` to take the failure as a loss
 #: of stability (measured: the iHY pinch with 134 mN·m/rad proximal springs falls from 0.039 to
 #: 0.025 N·m/rad in 5 µm of squeeze and fails 7 µm on, its chord's zero 9 µm on).
 CROSSING_STEPS = 3.0
+
+
+def _past_stability(result: Equilibrium) -> bool:
+    """Whether the last iterate of an unconverged solve is on an unstable branch: its
+    constraints met (to :data:`ON_CONSTRAINTS`) and independent, and ``Zᵀ S Z`` there with a
+    negative eigenvalue (the saddle past a buckling, which :func:`initial_grasp` does not
+    solve on)."""
+    from underact.analysis.stability import stability_core
+
+    if not result.constraint_violation <= ON_CONSTRAINTS:
+        return False
+    try:
+        core = stability_core([result])
+    except np.linalg.LinAlgError:  # numbers that are not finite: no judgement, solve on
+        return False
+    return bool(core.independent[0] and core.smallest_eigenvalue[0] < 0.0)
+
+
+#: Largest constraint violation [m, rad] of an iterate taken as on the constraints by
+#: :func:`_past_stability` (the saddle past the iHY pinch's buckling is reached to 10⁻¹²).
+ON_CONSTRAINTS = 1e-9
 
 
 def _give_way(
@@ -565,8 +657,11 @@ def body_contacts_touching(
             if pair.kind == "object"
             else "the hand's bodies press on each other"
         )
-        out.append(
-            f"{pair.label} meet (a body contact): {what}, which holds the squeeze "
-            "(--bodies ignore lets them pass through each other)"
+        hint = (
+            "with friction they stick where they touched, which can lock the tendons; --bodies "
+            "contact lets them slide, --bodies ignore pass through each other"
+            if grasp.body_friction
+            else "--bodies ignore lets them pass through each other"
         )
+        out.append(f"{pair.label} meet (a body contact): {what}, which holds the squeeze ({hint})")
     return tuple(out)

@@ -51,6 +51,7 @@ def solve_unilateral(
     single: bool = False,
     starts: Sequence[tuple[int, ...] | None] | None = None,
     origins: Sequence[np.ndarray | None] | None = None,
+    stop_entering: bool = False,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
     ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
@@ -64,7 +65,11 @@ def solve_unilateral(
     With friction (``bodies="friction"``) every contact held has an anchor
     (:class:`~underact.bodies.BodyAnchor`), set where the contact is taken up — at the first
     guess (or the origin), or where a pair that enters first touches — and kept while it
-    is held."""
+    is held.
+
+    ``stop_entering``: a problem whose solution a pair penetrates (step 2) is not solved again
+    but returned as it is, converged with a ``clearance`` below −``ADD_GAP`` (a caller that
+    only needs to know that a contact begins, such as a continuation step to be cut)."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
     n = len(problems)
@@ -131,6 +136,8 @@ def solve_unilateral(
                 if bodies.groups[j] not in held_groups
             ]
             if entering:
+                if stop_entering:
+                    continue  # returned as it is: a contact begins here
                 first_guess = problems[i].guess
                 entering, guess = _first_to_touch(p, first_guess, r.q, entering)
                 entering = list(_one_per_group(bodies, entering, gaps))
