@@ -12,7 +12,15 @@ import pytest
 from gap_checks import gap_central_differences
 
 import underact
-from underact.bodies import Feature, GapModel, _Item, check_bodies, feature_of, gap_function
+from underact.bodies import (
+    Feature,
+    GapModel,
+    _Item,
+    check_bodies,
+    feature_of,
+    gap_function,
+    gap_functions,
+)
 from underact.errors import InvalidArgumentError
 
 
@@ -268,6 +276,83 @@ def test_one_contact_per_two_bodies_held_on_the_closest_shape(pinch_in_contact: 
         np.testing.assert_array_equal(g, g1)
         np.testing.assert_array_equal(jac, jac1)
         assert abs(g[0] - gaps[list(bodies.groups[k])].min()) < 1e-8
+
+
+@pytest.mark.parametrize("case", ["plane-point", "point-point", "point-line", "line-line"])
+def test_gap_functions_of_many_entries_are_each_entrys(case: str) -> None:
+    """``gap_functions`` on entries of different items, radii and signs at once gives, entry
+    by entry, what it gives for each alone (whose derivatives are checked above)."""
+    rng = np.random.default_rng(3)
+    models, xs = zip(*(_gap_items(case, rng) for _ in range(5)), strict=True)
+    radius = rng.uniform(0.0, 0.02, size=5)
+    sign = rng.choice([-1.0, 1.0], size=5)
+    x = [np.array([entry[i] for entry in xs]) for i in range(len(xs[0]))]
+    value, grad, hess = gap_functions(case, x, radius, sign, order=2)
+    assert grad is not None and hess is not None
+    for n, model in enumerate(models):
+        alone = GapModel(case, model.items, float(radius[n]), float(sign[n]))
+        v, g, h = gap_function(alone, xs[n])
+        assert value[n] == pytest.approx(v, rel=1e-14, abs=1e-15)
+        np.testing.assert_allclose(grad[n], g, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(hess[n], h, rtol=1e-12, atol=1e-12)
+    only, none_g, none_h = gap_functions(case, x, radius, sign, order=0)
+    np.testing.assert_array_equal(only, value)
+    assert none_g is None and none_h is None
+
+
+def test_batched_body_rows_equal_the_rows_of_each_configuration(pinch_in_contact: Any) -> None:
+    """``batch_rows`` / ``batch_curvature`` / ``batch_gaps`` on a batch of configurations,
+    each holding other pairs (other cases and frames: fingertip against fingertip, a
+    fingertip on the palm, the object on a proximal link, proximal against proximal), equal
+    the one-configuration rows row by row — on the grasp's batch state holding their frames
+    and on one without them — and their Jacobians and curvature match central differences
+    of the batch itself."""
+    grasp, eq = pinch_in_contact
+    bodies = grasp.bodies
+    rng = np.random.default_rng(11)
+    held = [(12, 0), (4, 14), (9, 15), (2, 13)]
+    Q = np.array([grasp.integrate(eq.q, 1e-3 * rng.normal(size=grasp.nv)) for _ in held])
+    nu = rng.normal(size=(len(held), 2))
+    every = sorted({k for h in held for k in h})
+    with_frames = grasp.state(Q, frames=bodies.frames_held(every))
+    without = grasp.state(Q)
+    assert not set(bodies.frames_held(every)) <= set(without.frames)
+    cases = set()
+    for state in (with_frames, without):
+        rows = bodies.batch_rows(state, held)
+        curv = bodies.batch_curvature(rows, nu)
+        gaps = bodies.batch_gaps(state, held)
+        alone = bodies.batch_gap_values(grasp.to_pinocchio(Q), held)
+        assert rows.gap.shape == (4, 2) and rows.jac.shape == (4, 2, grasp.nv)
+        for b, pairs in enumerate(held):
+            q_pin = grasp.to_pinocchio(Q[b])
+            g, jac, kept = bodies.rows(Q[b], q_pin, pairs)
+            cases |= {pg.model.case for pg, _ in kept}
+            np.testing.assert_allclose(rows.gap[b], g, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(rows.jac[b], jac, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(gaps[b], g, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(alone[b], g, rtol=0, atol=1e-15)
+            one = bodies.curvature(kept, nu[b])
+            np.testing.assert_allclose(curv[b], one, rtol=0, atol=1e-12 * np.abs(one).max())
+    assert {"plane-point", "point-line"} <= cases
+    # central differences of the batch: every row moved along the same tangent direction
+    rows = bodies.batch_rows(with_frames, held)
+    curv = bodies.batch_curvature(rows, nu)
+    h = 1e-7
+    num_j = np.zeros_like(rows.jac)
+    num_h = np.zeros_like(curv)
+    for i in range(grasp.nv):
+        e = np.zeros(grasp.nv)
+        e[i] = h
+        ends = []
+        for sign in (1.0, -1.0):
+            moved = np.array([grasp.integrate(q, sign * e) for q in Q])
+            state = grasp.state(moved, frames=bodies.frames_held(every))
+            ends.append(bodies.batch_rows(state, held))
+        num_j[:, :, i] = (ends[0].gap - ends[1].gap) / (2 * h)
+        num_h[:, i] = np.einsum("bk,bkv->bv", nu, ends[0].jac - ends[1].jac) / (2 * h)
+    np.testing.assert_allclose(rows.jac, num_j, atol=1e-7)
+    np.testing.assert_allclose(curv, num_h, atol=1e-5 * (1 + np.abs(curv).max()))
 
 
 @pytest.fixture(scope="module")

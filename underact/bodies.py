@@ -39,7 +39,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from underact.errors import InvalidArgumentError, ModelError
-from underact.kinematics import KinematicState, cross_matrix
+from underact.kinematics import KinematicState, cross_matrix, matvec
 
 FloatArray = NDArray[np.float64]
 
@@ -406,85 +406,134 @@ def gap_model(
 
 
 def gap_function(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
-    """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x``."""
+    """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x`` (one
+    entry of :func:`gap_functions`; a rim case by :func:`_rim_gap`)."""
     if model.case in _RIM_CASES:
         return _rim_gap(model, x)
+    items = [np.asarray(v, dtype=float)[None] for v in x]
+    value, grad, hess = gap_functions(
+        model.case, items, np.array([model.radius]), np.array([model.sign]), order=2
+    )
+    assert grad is not None and hess is not None
+    return float(value[0]), grad[0], hess[0]
+
+
+def gap_functions(
+    case: str,
+    x: Sequence[FloatArray],
+    radius: FloatArray,
+    sign: FloatArray,
+    order: int = 2,
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    r"""``φ`` (N,), and for ``order ≥ 1`` ``∂φ/∂x`` (N, k, 3), for ``order 2`` ``∂²φ/∂x∂x``
+    (N, 3k, 3k), of ``N`` gaps of one point, line or plane ``case`` at once: ``x`` the ``k``
+    items, each ``(N, 3)`` world values, ``radius`` (N,) the radii subtracted, ``sign`` (N,)
+    the line–line signs (docs/derivations.md, "Body contacts"):
+
+    - ``plane-point``: ``φ = n·(c − o) − r``;
+    - ``point-point``: ``φ = |c_b − c_a| − r``;
+    - ``point-line``: ``φ = √(d·d − (u·d)²) − r``, ``d = c − o``;
+    - ``line-line``: ``φ = σ (v·d)/|v| − r``, ``v = u_a × u_b``, ``d = o_b − o_a``.
+    """
+    n_entries, k = len(radius), len(x)
     eye = np.eye(3)
-    k = len(x)
-    grad = np.zeros((k, 3))
-    hess = np.zeros((3 * k, 3 * k))
+    grad = np.zeros((n_entries, k, 3)) if order >= 1 else None
+    hess = np.zeros((n_entries, 3 * k, 3 * k)) if order >= 2 else None
 
     def block(i: int, j: int, m: FloatArray) -> None:
-        hess[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] += m
+        assert hess is not None
+        hess[:, 3 * i : 3 * i + 3, 3 * j : 3 * j + 3] += m
         if i != j:
-            hess[3 * j : 3 * j + 3, 3 * i : 3 * i + 3] += m.T
+            hess[:, 3 * j : 3 * j + 3, 3 * i : 3 * i + 3] += m.swapaxes(-1, -2)
 
-    if model.case == "plane-point":  # φ = n·(c − o) − r
+    def dot(a: FloatArray, b: FloatArray) -> FloatArray:
+        return np.einsum("ni,ni->n", a, b)
+
+    def outer(a: FloatArray, b: FloatArray) -> FloatArray:
+        return a[:, :, None] * b[:, None, :]
+
+    if case == "plane-point":  # φ = n·(c − o) − r
         n, o, c = x
-        grad[:] = [c - o, -n, n]
-        block(0, 1, -eye)
-        block(0, 2, eye)
-        return float(n @ (c - o)) - model.radius, grad, hess
-    if model.case == "point-point":  # φ = |c_b − c_a| − r
+        if grad is not None:
+            grad[:, 0], grad[:, 1], grad[:, 2] = c - o, -n, n
+        if hess is not None:
+            block(0, 1, -eye[None])
+            block(0, 2, eye[None])
+        return dot(n, c - o) - radius, grad, hess
+    if case == "point-point":  # φ = |c_b − c_a| − r
         ca, cb = x
         d = cb - ca
-        length = float(np.linalg.norm(d))
-        e = d / length
-        p = (eye - np.outer(e, e)) / length
-        grad[:] = [-e, e]
-        block(0, 0, p)
-        block(1, 1, p)
-        block(0, 1, -p)
-        return length - model.radius, grad, hess
-    if model.case == "point-line":  # φ = √(d·d − (u·d)²) − r, d = c − o
+        length = np.sqrt(dot(d, d))
+        e = d / length[:, None]
+        if grad is not None:
+            grad[:, 0], grad[:, 1] = -e, e
+        if hess is not None:
+            p = (eye - outer(e, e)) / length[:, None, None]
+            block(0, 0, p)
+            block(1, 1, p)
+            block(0, 1, -p)
+        return length - radius, grad, hess
+    if case == "point-line":  # φ = √(d·d − (u·d)²) − r, d = c − o
         c, o, u = x
         d = c - o
-        a = float(u @ d)
-        f = float(d @ d) - a * a
-        s = float(np.sqrt(max(f, 0.0)))
-        f_d, f_u = 2.0 * (d - a * u), -2.0 * a * d
-        f_dd = 2.0 * (eye - np.outer(u, u))
-        f_du = -2.0 * (np.outer(u, d) + a * eye)
-        f_uu = -2.0 * np.outer(d, d)
-        s3 = 4.0 * s**3
+        a = dot(u, d)
+        s = np.sqrt(np.maximum(dot(d, d) - a * a, 0.0))
+        if grad is not None or hess is not None:
+            f_d, f_u = 2.0 * (d - a[:, None] * u), -2.0 * a[:, None] * d
+            s2 = (2.0 * s)[:, None]
+            p_d, p_u = f_d / s2, f_u / s2
+        if grad is not None:
+            grad[:, 0], grad[:, 1], grad[:, 2] = p_d, -p_d, p_u
+        if hess is not None:
+            f_dd = 2.0 * (eye - outer(u, u))
+            f_du = -2.0 * (outer(u, d) + a[:, None, None] * eye)
+            f_uu = -2.0 * outer(d, d)
+            s2m, s3 = s2[:, :, None], (4.0 * s**3)[:, None, None]
 
-        def second(fxy: FloatArray, fx: FloatArray, fy: FloatArray) -> FloatArray:
-            return np.asarray(fxy / (2.0 * s) - np.outer(fx, fy) / s3)
+            def second(fxy: FloatArray, fx: FloatArray, fy: FloatArray) -> FloatArray:
+                return np.asarray(fxy / s2m - outer(fx, fy) / s3)
 
-        p_d, p_u = f_d / (2.0 * s), f_u / (2.0 * s)
-        p_dd, p_du, p_uu = second(f_dd, f_d, f_d), second(f_du, f_d, f_u), second(f_uu, f_u, f_u)
-        grad[:] = [p_d, -p_d, p_u]
-        block(0, 0, p_dd)
-        block(1, 1, p_dd)
-        block(0, 1, -p_dd)
-        block(0, 2, p_du)
-        block(1, 2, -p_du)
-        block(2, 2, p_uu)
-        return s - model.radius, grad, hess
+            p_dd, p_du = second(f_dd, f_d, f_d), second(f_du, f_d, f_u)
+            block(0, 0, p_dd)
+            block(1, 1, p_dd)
+            block(0, 1, -p_dd)
+            block(0, 2, p_du)
+            block(1, 2, -p_du)
+            block(2, 2, second(f_uu, f_u, f_u))
+        return s - radius, grad, hess
     # line-line: φ = σ (v·d)/|v| − r, v = u_a × u_b, d = o_b − o_a
     oa, ua, ob, ub = x
-    sg = model.sign
+    sg = sign
     v = np.cross(ua, ub)
-    nu = float(np.linalg.norm(v))
+    nu = np.sqrt(dot(v, v))
     d = ob - oa
-    vd = float(v @ d)
-    h_d = v / nu
-    h_v = d / nu - vd * v / nu**3
-    h_dv = eye / nu - np.outer(v, v) / nu**3
-    h_vv = -(np.outer(d, v) + np.outer(v, d)) / nu**3 - vd * (
-        eye / nu**3 - 3 * np.outer(v, v) / nu**5
-    )
+    vd = dot(v, d)
+    value = sg * vd / nu - radius
+    if grad is None:
+        return value, grad, hess
+    n1, n3 = nu[:, None], (nu**3)[:, None]
+    h_d = v / n1
+    h_v = d / n1 - vd[:, None] * v / n3
     va, vb = -cross_matrix(ub), cross_matrix(ua)  # ∂v/∂u_a, ∂v/∂u_b
-    grad[:] = [-h_d, va.T @ h_v, h_d, vb.T @ h_v]
-    grad *= sg
-    block(0, 1, -sg * h_dv @ va)
-    block(0, 3, -sg * h_dv @ vb)
-    block(2, 1, sg * h_dv @ va)
-    block(2, 3, sg * h_dv @ vb)
-    block(1, 1, sg * va.T @ h_vv @ va)
-    block(3, 3, sg * vb.T @ h_vv @ vb)
-    block(1, 3, sg * (va.T @ h_vv @ vb - cross_matrix(h_v)))
-    return sg * vd / nu - model.radius, grad, hess
+    grad[:, 0], grad[:, 2] = -h_d, h_d
+    grad[:, 1] = matvec(va.swapaxes(-1, -2), h_v)
+    grad[:, 3] = matvec(vb.swapaxes(-1, -2), h_v)
+    grad *= sg[:, None, None]
+    if hess is not None:
+        m1, m3, m5 = n1[:, :, None], n3[:, :, None], (nu**5)[:, None, None]
+        vv = outer(v, v)
+        h_dv = eye / m1 - vv / m3
+        h_vv = -(outer(d, v) + outer(v, d)) / m3 - vd[:, None, None] * (eye / m3 - 3 * vv / m5)
+        s3 = sg[:, None, None]
+        vat, vbt = va.swapaxes(-1, -2), vb.swapaxes(-1, -2)
+        block(0, 1, -s3 * h_dv @ va)
+        block(0, 3, -s3 * h_dv @ vb)
+        block(2, 1, s3 * h_dv @ va)
+        block(2, 3, s3 * h_dv @ vb)
+        block(1, 1, s3 * vat @ h_vv @ va)
+        block(3, 3, s3 * vbt @ h_vv @ vb)
+        block(1, 3, s3 * (vat @ h_vv @ vb - cross_matrix(h_v)))
+    return value, grad, hess
 
 
 def _point_case(
@@ -826,13 +875,38 @@ class BodyContacts:
 
     def gap_values(self, q_pin: FloatArray, active: Sequence[int]) -> FloatArray:
         """The gaps ``g`` (k,) of the ``active`` pairs at one configuration as :meth:`rows`
-        computes them, without their derivatives (for the line search)."""
-        d = self.active_distances(q_pin, self._members(active))
-        out = np.empty(len(active))
-        for r, k in enumerate(self.touching(active, d.gap)):
-            pg = self.pair_geometry(k, d, world=True)
-            out[r] = gap_function(pg.model, [item.local for item in pg.model.items])[0]
+        computes them, without their derivatives (for the line search;
+        :meth:`batch_gap_values` of a batch of one)."""
+        return self.batch_gap_values(np.asarray(q_pin)[None], [tuple(active)])[0]
+
+    def batch_gap_values(self, q_pin: FloatArray, held: Sequence[Sequence[int]]) -> FloatArray:
+        """The gaps ``g`` (B, k) of the pairs ``held[b]`` (k each) at each configuration
+        ``q_pin[b]`` (B, nq_pin), each the exact gap of the closest pair of its group as
+        :meth:`batch_rows` holds it, without derivatives (the line search's): hpp-fcl names
+        the features per configuration, then one evaluation of the gap function per case."""
+        q_pin = np.asarray(q_pin)
+        geoms = [
+            self._chosen(row, h, closest=True, world=True)
+            for row, h in zip(q_pin, held, strict=True)
+        ]
+        out = np.empty((len(geoms), len(held[0]) if len(held) else 0))
+        for case, entries in _by_case(geoms).items():
+            models = [geoms[b][r].model for b, r in entries]
+            x = [np.array([m.items[i].local for m in models]) for i in range(len(models[0].items))]
+            value, _, _ = _case_derivatives(case, models, x, 0)
+            for (b, r), v in zip(entries, value.tolist(), strict=True):
+                out[b, r] = v
         return out
+
+    def _chosen(
+        self, q_pin: FloatArray, pairs: Sequence[int], *, closest: bool, world: bool
+    ) -> list[PairGeometry]:
+        """The gap models of ``pairs`` at one configuration (``closest``: of the closest pair
+        of each one's group, :meth:`touching`; ``world``: items in world coordinates)."""
+        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
+        d = self.active_distances(q_pin, members)
+        chosen = self.touching(pairs, d.gap) if closest else [int(k) for k in pairs]
+        return [self.pair_geometry(k, d, world=world) for k in chosen]
 
     def touching(self, active: Sequence[int], gaps: FloatArray) -> list[int]:
         """For each active pair, the pair of its group (:attr:`groups`) of least gap in
@@ -913,7 +987,8 @@ class BodyContacts:
     def _state(
         self, q: FloatArray, q_pin: FloatArray, frames: list[int], order: int
     ) -> KinematicState:
-        """The kinematics of ``frames`` at one configuration (kept on their supports)."""
+        """The kinematics of ``frames`` at one configuration or a batch (kept on their
+        supports)."""
         from underact.kinematics import frame_support
 
         for f in frames:
@@ -923,6 +998,12 @@ class BodyContacts:
             self.model, self._data, q_pin, self.G, q, frames, order=order, supports=self._supports
         )
 
+    def frames_held(self, pairs: Sequence[int]) -> list[int]:
+        """The Pinocchio frames the rows of ``pairs`` can read: those of every pair of their
+        groups (a row is on whichever is closest). A state holding them serves
+        :meth:`batch_rows` without a kinematic evaluation of its own."""
+        return self.frames_of(self._members(pairs))
+
     def rows(
         self, q: FloatArray, q_pin: FloatArray, active: Sequence[int], order: int = 1
     ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
@@ -930,7 +1011,7 @@ class BodyContacts:
         ``active`` pairs at one configuration, each on the pair of its group that is closest
         (:meth:`touching`), and what their curvature needs (:meth:`curvature` evaluates the
         second derivatives itself when asked, so ``order`` is kept for the callers'
-        symmetry)."""
+        symmetry). :meth:`batch_rows` of a batch of one."""
         return self.pair_rows(q, q_pin, active, order, closest=True)
 
     def pair_rows(
@@ -944,64 +1025,289 @@ class BodyContacts:
     ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
         """:meth:`rows` on exactly the shapes of ``pairs`` (``closest``: on the closest pair of
         each one's group instead)."""
-        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
-        d = self.active_distances(q_pin, members)
-        chosen = self.touching(pairs, d.gap) if closest else list(pairs)
-        geoms = [self.pair_geometry(k, d) for k in chosen]
-        state = self._state(q, q_pin, self.frames_of(chosen), 1)
-        g = np.empty(len(chosen))
-        jac = np.empty((len(chosen), self.G.shape[1]))
-        kept = []
-        for r, pg in enumerate(geoms):
-            x, jx = _items(state, pg)
-            value, grad, _ = gap_function(pg.model, x)
-            g[r] = value
-            jac[r] = sum(gk @ jk for gk, jk in zip(grad, jx, strict=True))
-            kept.append((pg, state))
-        return g, jac, kept
+        geoms = self._chosen(q_pin, pairs, closest=closest, world=False)
+        state = self._state(q, q_pin, self.frames_of([pg.pair.index for pg in geoms]), 1)
+        g, jac, _ = _evaluate_rows(state, [geoms], 1)
+        return g[0], jac[0], [(pg, state) for pg in geoms]
+
+    def batch_geometry(
+        self, state: KinematicState, held: Sequence[Sequence[int]]
+    ) -> list[list[PairGeometry]]:
+        """For each configuration of ``state`` (one for a single state), the gap models of
+        the pairs ``held[b]``, each on the closest pair of its group (hpp-fcl's distances and
+        the features that touch, configuration by configuration)."""
+        q_pin = np.asarray(state.q_pin).reshape(-1, self.model.nq)
+        return [
+            self._chosen(row, h, closest=True, world=False)
+            for row, h in zip(q_pin, held, strict=True)
+        ]
+
+    def _kinematics(
+        self, state: KinematicState, geoms: Sequence[Sequence[PairGeometry]]
+    ) -> KinematicState:
+        """``state`` if it holds the frames ``geoms`` read, else a state of theirs at the
+        same configurations."""
+        frames = list(dict.fromkeys(f for row in geoms for pg in row for f in pg.frames))
+        if set(frames) <= set(state.frames):
+            return state
+        return self._state(state.q, state.q_pin, frames, state.order)
+
+    def batch_gaps(
+        self,
+        state: KinematicState,
+        held: Sequence[Sequence[int]],
+        geometry: list[list[PairGeometry]] | None = None,
+    ) -> FloatArray:
+        """The gaps ``(…, k)`` of :meth:`batch_rows` without their Jacobians (the line
+        search's), ``geometry`` from :meth:`batch_geometry` where known."""
+        geoms = self.batch_geometry(state, held) if geometry is None else geometry
+        g = _evaluate_rows(self._kinematics(state, geoms), geoms, 0)[0]
+        return g if state.shape else g[0]
+
+    def batch_rows(
+        self,
+        state: KinematicState,
+        held: Sequence[Sequence[int]],
+        geometry: list[list[PairGeometry]] | None = None,
+    ) -> BodyRows:
+        """The rows of the pairs ``held[b]`` (k each; one sequence per configuration of
+        ``state``, one for a single state) at each configuration of ``state``, each on the
+        closest pair of its group (:meth:`batch_geometry`, or ``geometry`` where known):
+        the gaps and Jacobians of all rows of each case at once, on the kinematics of
+        ``state`` (a state of its own, of the frames they read, where ``state`` lacks
+        them)."""
+        geoms = self.batch_geometry(state, held) if geometry is None else geometry
+        state = self._kinematics(state, geoms)
+        g, jac, cases = _evaluate_rows(state, geoms, min(state.order, 2))
+        if not state.shape:
+            g, jac = g[0], jac[0]
+        return BodyRows(g, jac, geoms, state, cases)
 
     def curvature(
         self, kept: list[tuple[PairGeometry, KinematicState]], nu: FloatArray
     ) -> FloatArray:
-        """``Σ_k ν_k ∇²g_k`` of the active pairs (``kept`` from :meth:`rows`)."""
-        nv = self.G.shape[1]
-        out = np.zeros((nv, nv))
-        second: KinematicState | None = None
-        for (pg, state), weight in zip(kept, nu, strict=True):
-            if weight == 0.0:
-                continue
-            if second is None:
-                second = self._state(state.q, state.q_pin, state.frames, 2)
-            out += weight * gap_hessian(second, pg)
-        return out
+        """``Σ_k ν_k ∇²g_k`` of the active pairs (``kept`` from :meth:`rows`; one
+        configuration): :meth:`batch_curvature` of a batch of one."""
+        if not kept:
+            return np.zeros((self.G.shape[1], self.G.shape[1]))
+        state = kept[0][1]
+        rows = BodyRows(np.zeros(0), np.zeros(0), [[pg for pg, _ in kept]], state)
+        return self.batch_curvature(rows, nu)
+
+    def batch_curvature(self, rows: BodyRows, nu: FloatArray) -> FloatArray:
+        """``Σ_k ν_k ∇²g_k`` (…, nv, nv) of the rows (from :meth:`batch_rows`) with multipliers
+        ``nu`` (…, k): ``Σ_k ν_k (Jᵀ ∂²φ/∂x∂x J + Σ_i ∂φ/∂x_i · ∇²x_i)`` (:func:`gap_hessian`),
+        the first term of all rows of a case at once, the second one contraction of each
+        frame's kinematic Hessian for every row (docs/derivations.md, "Body contacts")."""
+        state, cases = rows.state, rows.cases
+        if state.order < 2 or not cases:
+            state = self._state(state.q, state.q_pin, state.frames, 2)
+            cases = _evaluate_rows(state, rows.geometry, 2)[2]
+        return _curvature_rows(state, len(rows.geometry), cases, np.asarray(nu, dtype=float))
+
+
+@dataclass
+class _CaseRows:
+    """The rows of one gap case in a batch: where they are and their gap function's
+    derivatives at the items (``N`` rows, ``k`` items)."""
+
+    rows: NDArray[np.intp]  # (N,) configuration of each
+    slots: NDArray[np.intp]  # (N,) its place among its configuration's rows
+    models: list[GapModel]
+    frames: list[NDArray[np.intp]]  # per item, the frame (N,) it is fixed in
+    grad: FloatArray  # (N, k, 3)
+    hess: FloatArray | None  # (N, 3k, 3k), order 2
+    jac: FloatArray  # (N, 3k, nv), the items' Jacobians
+
+
+@dataclass
+class BodyRows:
+    """The rows of the body pairs held, evaluated at one configuration or a batch
+    (:meth:`BodyContacts.batch_rows`).
+
+    Attributes:
+        gap: ``g`` (…, k) [m], the leading axes the state's.
+        jac: ``∂g/∂q`` (…, k, nv) [m per unit of each tangent coordinate].
+        geometry: For each configuration, the gap models of its ``k`` rows (each on the
+            closest pair of its group).
+        state: The kinematics they were evaluated on.
+    """
+
+    gap: FloatArray
+    jac: FloatArray
+    geometry: list[list[PairGeometry]]
+    state: KinematicState
+    cases: list[_CaseRows] = field(default_factory=list, repr=False)
+
+
+def _by_case(geoms: Sequence[Sequence[PairGeometry]]) -> dict[str, list[tuple[int, int]]]:
+    """The entries ``(configuration, row)`` of each gap case, in order."""
+    out: dict[str, list[tuple[int, int]]] = {}
+    for b, row in enumerate(geoms):
+        for r, pg in enumerate(row):
+            out.setdefault(pg.model.case, []).append((b, r))
+    return out
+
+
+def _case_derivatives(
+    case: str, models: Sequence[GapModel], x: Sequence[FloatArray], order: int
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    """:func:`gap_functions` of ``N`` entries of one case (``x`` its items, ``(N, 3)`` each);
+    a rim case entry by entry (:func:`_rim_gap`: its Newton search is its own)."""
+    if case not in _RIM_CASES:
+        radius = np.array([m.radius for m in models])
+        sign = np.array([m.sign for m in models])
+        return gap_functions(case, x, radius, sign, order)
+    each = [_rim_gap(m, [v[n] for v in x]) for n, m in enumerate(models)]
+    value = np.array([e[0] for e in each])
+    return value, np.array([e[1] for e in each]), np.array([e[2] for e in each])
+
+
+def _batch_axis(state: KinematicState, a: FloatArray) -> FloatArray:
+    """``a`` of a state's frame with a leading batch axis (of one for a single state)."""
+    return a if state.shape else a[None]
+
+
+def _gather(
+    state: KinematicState, rows: NDArray[np.intp], frames: Sequence[int], order: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Rotations ``(N, 3, 3)``, positions ``(N, 3)`` and (``order ≥ 1``) Jacobians
+    ``(N, 6, nv)`` of the frames ``frames[n]`` at configurations ``rows[n]``."""
+    n = len(rows)
+    rot = np.empty((n, 3, 3))
+    pos = np.empty((n, 3))
+    jac = np.empty((n, 6, state.nv) if order else (0,))
+    frame_of = np.asarray(frames)
+    for f in dict.fromkeys(frames):
+        sel = np.flatnonzero(frame_of == f)
+        at = rows[sel]
+        rot[sel] = _batch_axis(state, state.rotation(f))[at]
+        pos[sel] = _batch_axis(state, state.position(f))[at]
+        if order:
+            jac[sel] = _batch_axis(state, state.jacobian(f))[at]
+    return rot, pos, jac
+
+
+def _case_items(
+    state: KinematicState,
+    geoms: Sequence[Sequence[PairGeometry]],
+    entries: list[tuple[int, int]],
+    order: int = 1,
+) -> tuple[
+    list[GapModel], NDArray[np.intp], list[FloatArray], list[FloatArray], list[NDArray[np.intp]]
+]:
+    """The models of ``entries`` (one case), their configurations, and their items' world
+    values, (``order ≥ 1``) Jacobians and frames, one ``(N, 3)``, ``(N, 3, nv)`` and
+    ``(N,)`` array per item:
+    ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a frame, ``R l`` and
+    ``−[R l]× J_ω`` of a vector."""
+    pgs = [geoms[b][r] for b, r in entries]
+    models = [pg.model for pg in pgs]
+    rows = np.array([b for b, _ in entries], dtype=np.intp)
+    n = len(rows)
+    each = np.arange(n)
+    # the frames of the two bodies of each entry, gathered once
+    sides = [_gather(state, rows, [pg.frames[s] for pg in pgs], order) for s in (0, 1)]
+    rot2 = np.stack([sides[0][0], sides[1][0]])
+    pos2 = np.stack([sides[0][1], sides[1][1]])
+    jac2 = np.stack([sides[0][2], sides[1][2]]) if order else None
+    x, jx, frames = [], [], []
+    frame2 = np.array([pg.frames for pg in pgs], dtype=np.intp).T  # (2, N)
+    for i, first in enumerate(models[0].items):
+        side = np.array([m.items[i].side for m in models], dtype=np.intp)
+        local = np.array([m.items[i].local for m in models])
+        r = matvec(rot2[side, each], local)
+        frames.append(frame2[side, each])
+        xi = pos2[side, each] + r if first.point else r
+        x.append(xi)
+        if jac2 is not None:
+            jac = jac2[side, each]
+            turn = -cross_matrix(r) @ jac[:, 3:, :]  # ω × r
+            jx.append(jac[:, :3, :] + turn if first.point else turn)
+    return models, rows, x, jx, frames
+
+
+def _evaluate_rows(
+    state: KinematicState, geoms: Sequence[Sequence[PairGeometry]], order: int
+) -> tuple[FloatArray, FloatArray, list[_CaseRows]]:
+    """Gaps ``(B, k)``, for ``order ≥ 1`` Jacobians ``(B, k, nv)`` and what the curvature
+    needs (``order 2``: the gap function's second derivatives too) of the rows ``geoms[b]``
+    at the configurations of ``state`` (one for a single state): ``∂g/∂q = Σ_i ∂φ/∂x_i J_i``,
+    all rows of a case at once."""
+    k = len(geoms[0]) if geoms else 0
+    if any(len(row) != k for row in geoms):
+        raise ValueError("body rows: every configuration of a batch holds as many pairs")
+    gap = np.empty((len(geoms), k))
+    jac = np.empty((len(geoms), k, state.nv) if order else (0,))
+    cases = []
+    for case, entries in _by_case(geoms).items():
+        models, rows, x, jx, frames = _case_items(state, geoms, entries, order)
+        value, grad, hess = _case_derivatives(case, models, x, order)
+        slots = np.array([r for _, r in entries], dtype=np.intp)
+        gap[rows, slots] = value
+        if order:
+            assert grad is not None
+            J = np.concatenate(jx, axis=1)  # (N, 3k, nv)
+            jac[rows, slots] = (grad.reshape(len(rows), 1, -1) @ J)[:, 0]
+            cases.append(_CaseRows(rows, slots, models, frames, grad, hess, J))
+    return gap, jac, cases
+
+
+def _curvature_rows(
+    state: KinematicState, n_conf: int, cases: Sequence[_CaseRows], nu: FloatArray
+) -> FloatArray:
+    """``Σ_k ν_k ∇²g_k`` (…, nv, nv) at the ``n_conf`` configurations of an order-2 ``state``
+    of the rows ``cases`` (:func:`_evaluate_rows` at order 2), ``nu`` (…, k) (see
+    :meth:`BodyContacts.batch_curvature`)."""
+    nv = state.nv
+    weights = np.asarray(nu, dtype=float).reshape(n_conf, -1)
+    out = np.zeros((n_conf, nv, nv))
+    # the second-derivative terms of each frame, (local, weight, point) with a batch axis:
+    # one per (case, item, row slot, point), where each configuration appears once
+    terms: dict[int, list[tuple[FloatArray, FloatArray, bool]]] = {}
+    for c in cases:
+        w = weights[c.rows, c.slots]
+        if not np.any(w):
+            continue
+        assert c.hess is not None
+        J = c.jac
+        np.add.at(out, c.rows, w[:, None, None] * (J.swapaxes(-1, -2) @ c.hess @ J))
+        wg = w[:, None, None] * c.grad  # (N, k, 3)
+        for i, first in enumerate(c.models[0].items):
+            frames = c.frames[i]
+            for f in dict.fromkeys(frames.tolist()):
+                for s in dict.fromkeys(c.slots.tolist()):
+                    sel = np.flatnonzero((frames == f) & (c.slots == s) & (w != 0.0))
+                    if not sel.size:
+                        continue
+                    local = np.zeros((n_conf, 3))
+                    weight = np.zeros((n_conf, 3))
+                    local[c.rows[sel]] = [c.models[n].items[i].local for n in sel.tolist()]
+                    weight[c.rows[sel]] = wg[sel, i]
+                    terms.setdefault(f, []).append((local, weight, first.point))
+    for frame, each in terms.items():
+        if not state.shape:
+            each = [(local[0], weight[0], point) for local, weight, point in each]
+        out += _batch_axis(state, state.weighted_second_derivative(frame, each))
+    out = 0.5 * (out + out.swapaxes(-1, -2))
+    return out if state.shape else out[0]
 
 
 def _items(state: KinematicState, pg: PairGeometry) -> tuple[list[FloatArray], list[FloatArray]]:
-    """World values and Jacobians ``(3, nv)`` of the gap model's items."""
-    x, jx = [], []
-    for item in pg.model.items:
-        frame = pg.frames[item.side]
-        if item.point:
-            x.append(state.point(frame, item.local))
-            jx.append(state.point_jacobian(frame, item.local))
-        else:
-            x.append(state.vector(frame, item.local))
-            jx.append(state.vector_jacobian(frame, item.local))
-    return x, jx
+    """World values and Jacobians ``(3, nv)`` of the gap model's items at one configuration
+    (:func:`_case_items` of one entry)."""
+    _, _, x, jx, _ = _case_items(state, [[pg]], [(0, 0)], 1)
+    return [v[0] for v in x], [j[0] for j in jx]
 
 
 def gap_hessian(state: KinematicState, pg: PairGeometry) -> FloatArray:
-    r"""``∇²g`` of an active pair: ``Σ_ij J_iᵀ ∂²φ/∂x_i∂x_j J_j + Σ_i ∂φ/∂x_i · ∇²x_i``
-    (symmetrised; docs/derivations.md, "Body contacts")."""
-    x, jx = _items(state, pg)
-    _, grad, hess = gap_function(pg.model, x)
-    J = np.concatenate(jx, axis=0)  # (3k, nv)
-    out = J.T @ hess @ J
-    for item, gk in zip(pg.model.items, grad, strict=True):
-        out += state.weighted_second_derivative(
-            pg.frames[item.side], [(item.local, gk, item.point)]
-        )
-    return 0.5 * (out + out.T)
+    r"""``∇²g`` of an active pair at one configuration (an order-2 ``state``):
+    ``Σ_ij J_iᵀ ∂²φ/∂x_i∂x_j J_j + Σ_i ∂φ/∂x_i · ∇²x_i`` (symmetrised; docs/derivations.md,
+    "Body contacts"), the curvature of the batch (:meth:`BodyContacts.batch_curvature`) for
+    one row of weight 1."""
+    cases = _evaluate_rows(state, [[pg]], 2)[2]
+    out = _curvature_rows(state, 1, cases, np.ones(1))
+    return out if not state.shape else out[0]
 
 
 __all__ = [
@@ -1010,12 +1316,14 @@ __all__ = [
     "DROP_FORCE",
     "BodyContacts",
     "BodyPair",
+    "BodyRows",
     "ExcludedPair",
     "Feature",
     "GapModel",
     "check_bodies",
     "feature_of",
     "gap_function",
+    "gap_functions",
     "gap_hessian",
     "gap_model",
 ]

@@ -184,45 +184,35 @@ class EquilibriumProblem:
 
     def _body_gaps(self, state: KinematicState, held: Held = None) -> FloatArray:
         """The gaps ``(…, k)`` of the body pairs held: from the rows where they were evaluated
-        at this state, else alone (the line search needs no derivatives)."""
-        memo: Any = state.memo.get(_memo_key(self.bodies if held is None else held))
+        at this state, else alone (the line search needs no derivatives; the gap models are
+        kept in the state's memo for the rows, should the state become the next iterate's)."""
+        key = _memo_key(self.bodies if held is None else held)
+        memo: Any = state.memo.get(key)
         if memo is not None:
-            return np.asarray(memo[0])
+            return np.asarray(memo.gap)
         bodies = self.grasp.bodies
         assert bodies is not None
-        q_pin = np.asarray(state.q_pin)
-        if q_pin.ndim == 1:
-            return bodies.gap_values(q_pin, self._held(held, 1)[0])
-        pairs = self._held(held, len(q_pin))
-        return np.array([bodies.gap_values(row, h) for row, h in zip(q_pin, pairs, strict=True)])
+        pairs = self._held(held, int(np.prod(np.shape(state.q_pin)[:-1], dtype=int)))
+        geometry = bodies.batch_geometry(state, pairs)
+        state.memo[(*key, "geometry")] = geometry
+        return bodies.batch_gaps(state, pairs, geometry)
 
     def _body_rows(
         self, state: KinematicState, held: Held = None
-    ) -> tuple[FloatArray, FloatArray, list[Any]]:
-        """Gaps ``(…, k)`` and Jacobians ``(…, k, nv)`` of the body pairs held, one
-        configuration at a time (kept in the state's memo for the curvature)."""
+    ) -> tuple[FloatArray, FloatArray, Any]:
+        """Gaps ``(…, k)`` and Jacobians ``(…, k, nv)`` of the body pairs held, for every
+        configuration of the state at once (:meth:`~underact.bodies.BodyContacts.batch_rows`;
+        kept in the state's memo for the curvature)."""
         key = _memo_key(self.bodies if held is None else held)
         memo: Any = state.memo.get(key)
         if memo is None:
             bodies = self.grasp.bodies
             assert bodies is not None  # (a problem holds body pairs only of a grasp with them)
-            q = np.asarray(state.q)
-            q_pin = np.asarray(state.q_pin)
-            order = state.order
-            if q.ndim == 1:
-                memo = bodies.rows(q, q_pin, self._held(held, 1)[0], order)
-            else:
-                pairs = self._held(held, len(q))
-                each = [
-                    bodies.rows(a, b, h, order) for a, b, h in zip(q, q_pin, pairs, strict=True)
-                ]
-                memo = (
-                    np.array([e[0] for e in each]),
-                    np.array([e[1] for e in each]),
-                    [e[2] for e in each],
-                )
+            pairs = self._held(held, int(np.prod(np.shape(state.q_pin)[:-1], dtype=int)))
+            geometry: Any = state.memo.get((*key, "geometry"))
+            memo = bodies.batch_rows(state, pairs, geometry)
             state.memo[key] = memo
-        return memo[0], memo[1], memo[2]
+        return memo.gap, memo.jac, memo
 
     def lagrangian_hessian(
         self, state: KinematicState, lam: FloatArray, mu: FloatArray, held: Held = None
@@ -240,13 +230,11 @@ class EquilibriumProblem:
         return hess
 
     def _body_curvature(self, state: KinematicState, nu: FloatArray, held: Held) -> FloatArray:
-        """``Σ_k ν_k ∇²g_k`` of the body pairs held."""
+        """``Σ_k ν_k ∇²g_k`` of the body pairs held (every configuration of the state at
+        once)."""
         bodies = self.grasp.bodies
         assert bodies is not None
-        _, _, kept = self._body_rows(state, held)
-        if np.ndim(nu) == 1:
-            return bodies.curvature(kept, nu)
-        return np.array([bodies.curvature(k, n) for k, n in zip(kept, nu, strict=True)])
+        return bodies.batch_curvature(self._body_rows(state, held)[2], nu)
 
     @property
     def n_rows(self) -> int:

@@ -50,17 +50,23 @@ class _Rows:
         self.looped = not single and not problem.grasp.batched
         # the body pairs each row holds, where the rows do not all hold the problem's
         self.held = held if held is not None and any(h != problem.bodies for h in held) else None
+        # the frames the body rows read, evaluated with the grasp's (one kinematic evaluation
+        # for the contacts, the tendons and the body rows of every row of the batch)
+        bodies = problem.grasp.bodies
+        every = {k for h in held or [problem.bodies] for k in h} | set(problem.bodies)
+        self.frames = bodies.frames_held(sorted(every)) if bodies is not None and every else []
 
     def _pairs(self, rows: NDArray[np.int64]) -> list[tuple[int, ...]] | None:
         """The pairs held by ``rows`` (``None``: the problem's, in every row)."""
         return None if self.held is None else [self.held[r] for r in rows.tolist()]
 
     def state(self, q: FloatArray) -> Any:
+        frames = self.frames
         if self.single:
-            return self.grasp.state(q[0])
+            return self.grasp.state(q[0], frames=frames)
         if self.looped:  # one state per row (each keeps its own frames)
-            return [self.grasp.state(row) for row in q]
-        return self.grasp.state(q)
+            return [self.grasp.state(row, frames=frames) for row in q]
+        return self.grasp.state(q, frames=frames)
 
     def _map(self, fn: Any, state: Any, *args: Any) -> FloatArray:
         """``fn(state, *args)`` per row, stacked (``args`` sliced by row)."""
