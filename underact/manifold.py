@@ -376,6 +376,10 @@ def _package_versions() -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
+#: The fraction of the way to its first limit a cut prediction goes (:func:`_predict`).
+_SHORT = 1.0 - 1e-9
+
+
 def _predict(
     grasp: Grasp,
     frontier: Sequence[tuple[tuple[int, ...], int, FloatArray, FloatArray | None]],
@@ -393,8 +397,14 @@ def _predict(
     .. math::  δq = 5\,(q_b ⊖ q_p) + h\,(4 T_p + 2 T_b)\,u ,
 
     an error of ``O(h⁴)`` instead of ``O(h²)``, so that one Newton step usually converges.
-    A parent without a tangent, or a prediction that crosses a limit (the tangent is not valid
-    past one: it could land on another branch), gives the parent itself.
+    A prediction that crosses a limit is cut where it first reaches one, ``q_p ⊕ s δq`` with
+    ``s`` just short (:data:`_SHORT`) of the largest ``s ∈ [0, 1]`` that keeps every
+    coordinate within its limits (the tangent is
+    not valid past a limit: it could land on another branch; a distal flexure's coordinates
+    move about 0.1 rad per 0.25 mm step near the pinch's buckling, and starting those nodes
+    from the parent cost the SQP 10–29 iterations). A parent without a tangent, or a cut
+    prediction still outside the limits (a coordinate not linear in ``δq``), gives the parent
+    itself.
     """
     n = len(which)
     if n == 0:
@@ -416,9 +426,22 @@ def _predict(
         move[back] = 5.0 * grasp.difference(start[back], q_b) + h[back, None] * (
             4.0 * t_p[back] + 2.0 * t_b
         )
-    predicted = grasp.integrate(start, move)
     lo, hi = grasp.limits()
-    x = grasp.difference(grasp.initial_guess_zero(), predicted)
+    zero = grasp.initial_guess_zero()
+    x0 = grasp.difference(zero, start)
+    x1 = grasp.difference(zero, grasp.integrate(start, move))
+    # the fraction of the move to the first limit reached (1 where none is crossed)
+    out_lo, out_hi = x1 < lo, x1 > hi
+    crossing = out_lo | out_hi
+    if crossing.any():
+        reach = np.where(out_lo, lo, hi) - x0
+        span = np.where(crossing, x1 - x0, 1.0)
+        room = np.where(crossing, np.clip(reach / span, 0.0, 1.0), 1.0)
+        # just short of the limit: its rounding must not put it past (and the start back on
+        # the parent, the other way in another batch)
+        move = move * np.where(crossing.any(axis=-1), room.min(axis=-1) * _SHORT, 1.0)[:, None]
+    predicted = grasp.integrate(start, move)
+    x = grasp.difference(zero, predicted)
     use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
     return np.asarray(np.where(use[:, None], predicted, start))
 
