@@ -248,7 +248,22 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
 
 def _in_frame(feature: Feature, placement: pin.SE3) -> Feature:
     """The feature moved from the shape's frame into its body frame."""
-    R, t = placement.rotation, placement.translation
+    return _moved(feature, placement.rotation, placement.translation)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` over the last axis (without ``numpy.cross``'s checks, which cost more than the
+    product for one vector)."""
+    return np.asarray(a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT])
+
+
+#: Component ``i`` of ``a × b`` is ``a[_NEXT[i]] b[_PREV[i]] − a[_PREV[i]] b[_NEXT[i]]``.
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
+def _moved(feature: Feature, R: FloatArray, t: FloatArray) -> Feature:
+    """The feature under the placement ``x ↦ R x + t``."""
     origin, direction = R @ feature.origin + t, R @ feature.direction
     if feature.kind != "circle":
         return Feature(feature.kind, origin, direction, feature.radius)
@@ -504,7 +519,7 @@ def gap_functions(
     # line-line: φ = σ (v·d)/|v| − r, v = u_a × u_b, d = o_b − o_a
     oa, ua, ob, ub = x
     sg = sign
-    v = np.cross(ua, ub)
+    v = _cross(ua, ub)
     nu = np.sqrt(dot(v, v))
     d = ob - oa
     vd = dot(v, d)
@@ -670,6 +685,13 @@ class BodyContacts:
     _ends: list[tuple[int, int]] = field(repr=False)
     _reach: list[float] = field(repr=False)
     _supports: dict[int, Any] = field(default_factory=dict, repr=False)
+    #: Each shape's placement in its body frame as ``(R, t)`` arrays.
+    _shape_in_frame: list[tuple[FloatArray, FloatArray]] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        self._shape_in_frame = [
+            (np.array(m.rotation), np.array(m.translation)) for m in self._placements
+        ]
 
     @classmethod
     def of(
@@ -851,25 +873,27 @@ class BodyContacts:
         geometry placements of that configuration still in the geometry data); ``world``: its
         items in world coordinates at this configuration instead of in the bodies' frames."""
         i, j = self._ends[k]
-        oMg_a, oMg_b = self._geometry_data.oMg[i], self._geometry_data.oMg[j]
-        wb_s = oMg_b.actInv(d.point_b[k])
-        normal = d.normal[k]
-        fa_s = feature_of(self._shapes[i], oMg_a.actInv(d.point_a[k]), oMg_a.rotation.T @ normal)
-        fb_s = feature_of(self._shapes[j], wb_s, -(oMg_b.rotation.T @ normal))
+        placed = self._geometry_data.oMg
+        oMg_a, oMg_b = placed[i], placed[j]
+        ra, ta, rb, tb = oMg_a.rotation, oMg_a.translation, oMg_b.rotation, oMg_b.translation
+        pa, pb, normal = d.point_a[k], d.point_b[k], d.normal[k]
+        wa_s, wb_s = (pa - ta) @ ra, (pb - tb) @ rb  # in the shapes' frames
+        na_s = normal @ ra
+        fa_s = feature_of(self._shapes[i], wa_s, na_s)
+        fb_s = feature_of(self._shapes[j], wb_s, -(normal @ rb))
         sign = 0.0
         if fa_s.kind == "line" and fb_s.kind == "line":
-            v = np.cross(oMg_a.rotation @ fa_s.direction, oMg_b.rotation @ fb_s.direction)
-            if float(np.linalg.norm(v)) > 1e-9:
-                sign = 1.0 if float(v @ d.normal[k]) >= 0.0 else -1.0
-        wa_s = oMg_a.actInv(d.point_a[k])
-        na_s = oMg_a.rotation.T @ normal
+            v = _cross(ra @ fa_s.direction, rb @ fb_s.direction)
+            if float(np.sqrt(v @ v)) > 1e-9:
+                sign = 1.0 if float(v @ normal) >= 0.0 else -1.0
         if world:  # the model on world values (the geometry placements of this configuration)
-            fa, fb, wb = _in_frame(fa_s, oMg_a), _in_frame(fb_s, oMg_b), d.point_b[k]
-            na, wa = normal, d.point_a[k]
+            fa, fb, wb = _moved(fa_s, ra, ta), _moved(fb_s, rb, tb), pb
+            na, wa = normal, pa
         else:
-            fa, fb = _in_frame(fa_s, self._placements[i]), _in_frame(fb_s, self._placements[j])
-            wb = self._placements[j].act(wb_s)
-            na, wa = self._placements[i].rotation @ na_s, self._placements[i].act(wa_s)
+            (sa, oa), (sb, ob) = self._shape_in_frame[i], self._shape_in_frame[j]
+            fa, fb = _moved(fa_s, sa, oa), _moved(fb_s, sb, ob)
+            wb = sb @ wb_s + ob
+            na, wa = sa @ na_s, sa @ wa_s + oa
         model = gap_model(fa, fb, wb, sign, na, wa)
         return PairGeometry(self.pairs[k], (self._frames[i], self._frames[j]), model)
 
