@@ -6,6 +6,7 @@ meeting rim to side against central differences of hpp-fcl's distance."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import coal
@@ -66,6 +67,44 @@ def test_rim_gap_derivatives_match_central_differences(case: str, seed: int) -> 
     np.testing.assert_allclose(grad.reshape(-1), num_grad, atol=1e-8)
     np.testing.assert_allclose(hess, num_hess, atol=1e-7 * (1 + np.abs(hess).max()))
     np.testing.assert_allclose(hess, hess.T, atol=1e-12)
+
+
+@pytest.mark.parametrize("case", ["circle-plane", "circle-point", "circle-line"])
+def test_rims_of_many_entries_are_each_entrys(case: str) -> None:
+    """The search along the rim over entries at once (each its own Newton steps and
+    halvings, from its own start; for the face, one rim lying flat: no ``1/F_θθ``
+    correction there) gives, entry by entry, the gap and derivatives of each alone."""
+    rng = np.random.default_rng(5)
+    entries = [_rim_items(case, rng) for _ in range(4)]
+    entries[1] = (replace(entries[1][0], angle=entries[1][0].angle + 1.2), entries[1][1])
+    if case == "circle-plane":
+        axis = np.array([0.0, 0.0, 1.0])
+        x = [np.array([0.0, 0.0, 0.002]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])]
+        x += [-axis, np.array([0.3, -0.2, 0.001])]
+        entries.append((replace(entries[0][0], angle=0.4), x))
+    models = [m for m, _ in entries]
+    x = [np.array([e[1][i] for e in entries]) for i in range(len(entries[0][1]))]
+    value, grad, hess = ub._rim_gaps(
+        case,
+        x,
+        np.array([m.radius for m in models]),
+        np.array([m.ring for m in models]),
+        np.array([m.angle for m in models]),
+    )
+    assert grad is not None and hess is not None
+    for n, (model, items) in enumerate(entries):
+        v, g, h = gap_function(model, items)
+        assert value[n] == pytest.approx(v, abs=1e-16)
+        np.testing.assert_allclose(grad[n], g, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(hess[n], h, rtol=0, atol=1e-10 * (1 + np.abs(h).max()))
+    np.testing.assert_allclose(value[:4], 0.001, atol=1e-15)  # each entry's nearest rim point
+    alone = ub._rim_gaps(
+        case,
+        x,
+        *(np.array([getattr(m, a) for m in models]) for a in ("radius", "ring", "angle")),
+        order=0,
+    )
+    np.testing.assert_array_equal(alone[0], value)
 
 
 def test_a_rim_witness_is_a_circle_unless_the_rim_lies_flat() -> None:

@@ -551,35 +551,61 @@ def gap_functions(
     return value, grad, hess
 
 
-def _point_case(
-    case: str, c: FloatArray, rest: Sequence[FloatArray], radius: float
-) -> tuple[float, FloatArray, FloatArray]:
-    """``F``, ``∂F/∂c`` and ``∂²F/∂c²`` of a point case in its point ``c`` alone (the other
-    items ``rest`` held), for the search along a rim."""
+def _point_cases(
+    case: str, c: FloatArray, rest: Sequence[FloatArray], radius: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``F`` (N,), ``∂F/∂c`` (N, 3) and ``∂²F/∂c²`` (N, 3, 3) of ``N`` entries of a point case
+    in its point ``c`` alone (the other items ``rest`` held), for the search along a rim."""
+    eye = np.eye(3)
     if case == "plane-point":  # F = n·(c − o) − r
         n, o = rest
-        return float(n @ (c - o)) - radius, n, np.zeros((3, 3))
+        return np.einsum("ni,ni->n", n, c - o) - radius, n, np.zeros((len(c), 3, 3))
     if case == "point-point":  # F = |p − c| − r
         d = rest[0] - c
-        length = float(np.linalg.norm(d))
-        e = d / length
-        return length - radius, -e, (np.eye(3) - np.outer(e, e)) / length
+        length = np.sqrt(np.einsum("ni,ni->n", d, d))
+        e = d / length[:, None]
+        hess = (eye - e[:, :, None] * e[:, None, :]) / length[:, None, None]
+        return length - radius, -e, hess
     o, u = rest  # point-line: F = √f − r, f = d·d − (u·d)², d = c − o
     d = c - o
-    a = float(u @ d)
-    s = float(np.sqrt(max(float(d @ d) - a * a, 0.0)))
-    f_d = 2.0 * (d - a * u)
-    f_dd = 2.0 * (np.eye(3) - np.outer(u, u))
-    return s - radius, f_d / (2.0 * s), f_dd / (2.0 * s) - np.outer(f_d, f_d) / (4.0 * s**3)
+    a = np.einsum("ni,ni->n", u, d)
+    s = np.sqrt(np.maximum(np.einsum("ni,ni->n", d, d) - a * a, 0.0))
+    f_d = 2.0 * (d - a[:, None] * u)
+    f_dd = 2.0 * (eye - u[:, :, None] * u[:, None, :])
+    s1, s3 = (2.0 * s)[:, None, None], (4.0 * s**3)[:, None, None]
+    return s - radius, f_d / s1[:, :, 0], f_dd / s1 - f_d[:, :, None] * f_d[:, None, :] / s3
 
 
 def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
-    r"""A rim against a face, a rounded point or a rounded line: ``φ(x) = min_θ F(x, θ)``, ``F``
-    the point case (:data:`_RIM_CASES`) at the rim's point ``c(θ) = o + R (cos θ e1 + sin θ e2)``
-    (items ``o, e1, e2`` first, then the other feature's).
+    """:func:`_rim_gaps` of one entry."""
+    value, grad, hess = _rim_gaps(
+        model.case,
+        [np.asarray(v, dtype=float)[None] for v in x],
+        np.array([model.radius]),
+        np.array([model.ring]),
+        np.array([model.angle]),
+        2,
+    )
+    assert grad is not None and hess is not None
+    return float(value[0]), grad[0], hess[0]
 
-    ``θ*`` by safeguarded Newton steps from :attr:`GapModel.angle`; then, by the envelope
-    theorem and the implicit function theorem on ``F_θ(x, θ*(x)) = 0``,
+
+def _rim_gaps(
+    case: str,
+    x: Sequence[FloatArray],
+    radius: FloatArray,
+    ring: FloatArray,
+    angle: FloatArray,
+    order: int = 2,
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    r"""``N`` gaps of a rim against a face, a rounded point or a rounded line at once (each
+    as :func:`gap_functions` returns them): ``φ(x) = min_θ F(x, θ)``, ``F`` the point case
+    (:data:`_RIM_CASES`) at the rim's point ``c(θ) = o + R (cos θ e1 + sin θ e2)`` (items
+    ``o, e1, e2`` first, then the other feature's; ``ring`` the radii ``R``).
+
+    ``θ*`` by safeguarded Newton steps from ``angle`` (each entry its own steps, until its
+    own step is below 10⁻¹² rad); then, by the envelope theorem and the implicit function
+    theorem on ``F_θ(x, θ*(x)) = 0``,
 
     .. math::  ∇φ = F_x, \qquad ∇²φ = F_{xx} − F_{xθ} F_{θx} / F_{θθ} ,
 
@@ -589,54 +615,79 @@ def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArra
     ``F_θθ = c'ᵀ F_cc c' + F_c·c''``. Where ``F_θθ ≤ 0`` (every rim point equally close) the
     correction is left out: the rim's point is then a vertex, exact to first order."""
     centre, e1, e2, *rest = (np.asarray(v, dtype=float) for v in x)
-    base_case, ic = _RIM_CASES[model.case]
-    ring = model.ring
+    base_case, ic = _RIM_CASES[case]
+    n = len(radius)
 
-    def at(theta: float) -> tuple[float, float, float]:
-        """``F``, ``F_θ`` and ``F_θθ`` at ``θ``."""
-        cs, sn = np.cos(theta), np.sin(theta)
-        radial = ring * (cs * e1 + sn * e2)
-        tangent = ring * (cs * e2 - sn * e1)  # c'(θ); c''(θ) = −radial
-        value, f_c, f_cc = _point_case(base_case, centre + radial, rest, model.radius)
-        return value, float(f_c @ tangent), float(tangent @ f_cc @ tangent - f_c @ radial)
+    def at(theta: FloatArray, sel: NDArray[np.intp]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``F``, ``F_θ`` and ``F_θθ`` of the entries ``sel`` at their ``θ``."""
+        cs, sn, r = np.cos(theta)[:, None], np.sin(theta)[:, None], ring[sel, None]
+        radial = r * (cs * e1[sel] + sn * e2[sel])
+        tangent = r * (cs * e2[sel] - sn * e1[sel])  # c'(θ); c''(θ) = −radial
+        value, f_c, f_cc = _point_cases(
+            base_case, centre[sel] + radial, [v[sel] for v in rest], radius[sel]
+        )
+        f_t = np.einsum("ni,ni->n", f_c, tangent)
+        f_tt = np.einsum("ni,nij,nj->n", tangent, f_cc, tangent) - np.einsum(
+            "ni,ni->n", f_c, radial
+        )
+        return value, f_t, f_tt
 
-    theta = model.angle
-    value, f_t, f_tt = at(theta)
+    theta = np.array(angle, dtype=float)
+    every = np.arange(n)
+    value, f_t, f_tt = at(theta, every)
+    going = every
     for _ in range(_RIM_STEPS):
-        step = -f_t / f_tt if f_tt > 0.0 else -np.copysign(_RIM_MAX_STEP, f_t)
-        step = float(np.clip(step, -_RIM_MAX_STEP, _RIM_MAX_STEP))
-        trial = at(theta + step)
-        while trial[0] > value and abs(step) > 1e-9:  # (below: Newton's last, rounding)
-            step *= 0.5
-            trial = at(theta + step)
-        theta += step
-        value, f_t, f_tt = trial
-        if abs(step) <= 1e-12:
+        if not going.size:
             break
+        ft, ftt = f_t[going], f_tt[going]
+        newton = np.divide(-ft, ftt, out=np.zeros_like(ft), where=ftt > 0.0)
+        step = np.where(ftt > 0.0, newton, -np.copysign(_RIM_MAX_STEP, ft))
+        step = np.clip(step, -_RIM_MAX_STEP, _RIM_MAX_STEP)
+        tv, tft, tftt = at(theta[going] + step, going)
+        worse = (tv > value[going]) & (np.abs(step) > 1e-9)  # (below: Newton's last, rounding)
+        while worse.any():
+            step[worse] *= 0.5
+            sub = going[worse]
+            tv[worse], tft[worse], tftt[worse] = at(theta[sub] + step[worse], sub)
+            worse = (tv > value[going]) & (np.abs(step) > 1e-9)
+        theta[going] += step
+        value[going], f_t[going], f_tt[going] = tv, tft, tftt
+        going = going[np.abs(step) > 1e-12]
     cs, sn = np.cos(theta), np.sin(theta)
-    tangent = ring * (cs * e2 - sn * e1)
-    base = GapModel(base_case, [], model.radius)
-    c = centre + ring * (cs * e1 + sn * e2)
-    value, g, h = gap_function(base, [*rest[:ic], c, *rest[ic:]])
-    c3 = slice(3 * ic, 3 * ic + 3)
     a, b = ring * cs, ring * sn
+    tangent = b[:, None] * -e1 + a[:, None] * e2
+    c = centre + a[:, None] * e1 + b[:, None] * e2
+    base_order = 2 if order >= 2 else order
+    value, g, h = gap_functions(
+        base_case, [*rest[:ic], c, *rest[ic:]], radius, np.ones(n), base_order
+    )
+    if g is None:
+        return value, None, None
+    c3 = slice(3 * ic, 3 * ic + 3)
     kb = len(rest) + 1
     k = kb + 2
     eye = np.eye(3)
-    T = np.zeros((3 * kb, 3 * k))  # ∂x_b/∂x
-    T[c3, 0:3], T[c3, 3:6], T[c3, 6:9] = eye, a * eye, b * eye
+    T = np.zeros((n, 3 * kb, 3 * k))  # ∂x_b/∂x
+    T[:, c3, 0:3] = eye
+    T[:, c3, 3:6] = a[:, None, None] * eye
+    T[:, c3, 6:9] = b[:, None, None] * eye
     for j in range(kb):
         if j != ic:
             col = 9 + 3 * (j if j < ic else j - 1)
-            T[3 * j : 3 * j + 3, col : col + 3] = eye
-    grad_flat = T.T @ g.reshape(-1)
-    hess = T.T @ h @ T
-    if f_tt > 0.0:
-        f_xt = T.T @ (h[:, c3] @ tangent)
-        f_xt[3:6] -= b * g[ic]
-        f_xt[6:9] += a * g[ic]
-        hess -= np.outer(f_xt, f_xt) / f_tt
-    return value, grad_flat.reshape(k, 3), 0.5 * (hess + hess.T)
+            T[:, 3 * j : 3 * j + 3, col : col + 3] = eye
+    Tt = T.swapaxes(-1, -2)
+    grad = (Tt @ g.reshape(n, -1, 1))[..., 0].reshape(n, k, 3)
+    if h is None:
+        return value, grad, None
+    hess = Tt @ h @ T
+    curved = f_tt > 0.0
+    if curved.any():
+        f_xt = (Tt @ (h[:, :, c3] @ tangent[:, :, None]))[..., 0]
+        f_xt[:, 3:6] -= b[:, None] * g[:, ic]
+        f_xt[:, 6:9] += a[:, None] * g[:, ic]
+        scale = np.divide(1.0, f_tt, out=np.zeros_like(f_tt), where=curved)
+        hess -= scale[:, None, None] * f_xt[:, :, None] * f_xt[:, None, :]
+    return value, grad, 0.5 * (hess + hess.swapaxes(-1, -2))
 
 
 # ---------------------------------------------------------------------- the pairs of a grasp
@@ -1176,15 +1227,13 @@ def _by_case(geoms: Sequence[Sequence[PairGeometry]]) -> dict[str, list[tuple[in
 def _case_derivatives(
     case: str, models: Sequence[GapModel], x: Sequence[FloatArray], order: int
 ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
-    """:func:`gap_functions` of ``N`` entries of one case (``x`` its items, ``(N, 3)`` each);
-    a rim case entry by entry (:func:`_rim_gap`: its Newton search is its own)."""
+    """:func:`gap_functions` (a rim case: :func:`_rim_gaps`) of ``N`` entries of one case
+    (``x`` its items, ``(N, 3)`` each)."""
+    radius = np.array([m.radius for m in models])
     if case not in _RIM_CASES:
-        radius = np.array([m.radius for m in models])
-        sign = np.array([m.sign for m in models])
-        return gap_functions(case, x, radius, sign, order)
-    each = [_rim_gap(m, [v[n] for v in x]) for n, m in enumerate(models)]
-    value = np.array([e[0] for e in each])
-    return value, np.array([e[1] for e in each]), np.array([e[2] for e in each])
+        return gap_functions(case, x, radius, np.array([m.sign for m in models]), order)
+    ring = np.array([m.ring for m in models])
+    return _rim_gaps(case, x, radius, ring, np.array([m.angle for m in models]), order)
 
 
 def _batch_axis(state: KinematicState, a: FloatArray) -> FloatArray:
