@@ -623,3 +623,37 @@ def test_the_tripods_squeeze_stop_does_not_depend_on_the_process() -> None:
         for seed in ("1", "2")
     }
     assert len(stops) == 1 and 0.00124 < float(stops.pop()) < 0.00127
+
+
+def test_a_pair_through_at_a_predicted_guess_is_held_from_the_start(monkeypatch: Any) -> None:
+    """The 20 mm pinch's first map level: two of its predicted guesses have the fingertips
+    0.37 mm through each other. With the map's ``guess_depth`` (any depth: a predicted
+    equilibrium) the pair is held from the first solve, in one active-set round instead of
+    two, and the equilibria are the same."""
+    from underact.equilibrium import solve_equilibria
+    from underact.equilibrium.unilateral import GUESS_DEPTH
+    from underact.manifold import map_manifold
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    root = underact.initial_grasp(grasp, squeeze=0.0015).equilibrium
+    levels: list[list[Any]] = []
+    map_manifold(grasp, root, step=0.00025, alpha_range=(-0.00025, 0.00025), observe=levels.append)
+    problems = levels[0]
+    gaps = [grasp.bodies.gaps(grasp.to_pinocchio(p.guess)).min() for p in problems]
+    assert sum(g < -GUESS_DEPTH for g in gaps) == 2
+    import underact.equilibrium.sqp as sqp
+
+    rounds = []
+    batches = sqp.solve_batches
+    monkeypatch.setattr(sqp, "solve_batches", lambda ps: rounds.append(len(ps)) or batches(ps))
+    by_default = solve_equilibria(problems, body_starts=[None] * len(problems))
+    assert len(rounds) == 2
+    rounds.clear()
+    predicted = solve_equilibria(
+        problems, body_starts=[None] * len(problems), guess_depth=float("inf")
+    )
+    assert len(rounds) == 1
+    for a, b in zip(by_default, predicted, strict=True):
+        assert a.converged and b.converged and a.problem.bodies == b.problem.bodies
+        np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-10)
+    assert sum(bool(r.problem.bodies) for r in predicted) == 2

@@ -578,7 +578,7 @@ def map_manifold(
         if observe is not None:
             observe(problems)
         solved = (
-            solve_equilibria(problems, body_starts=starts)
+            solve_equilibria(problems, body_starts=starts, guess_depth=np.inf)
             if grasp.bodies is not None
             else solve_equilibria(problems)
         )

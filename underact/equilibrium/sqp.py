@@ -152,14 +152,16 @@ def solve_equilibria(
     problems: Sequence[EquilibriumProblem],
     *,
     body_starts: Sequence[tuple[int, ...] | None] | None = None,
+    guess_depth: float | None = None,
 ) -> list[Equilibrium]:
     """:func:`solve_batches`, inside the active set of the unilateral body contacts where the
     grasp has them (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``body_starts``
-    its ``starts``)."""
+    its ``starts``, ``guess_depth`` its own where given)."""
     if problems and any(_with_bodies(p) for p in problems):
-        from underact.equilibrium.unilateral import solve_unilateral
+        from underact.equilibrium.unilateral import GUESS_DEPTH, solve_unilateral
 
-        return solve_unilateral(problems, single=False, starts=body_starts)
+        depth = GUESS_DEPTH if guess_depth is None else guess_depth
+        return solve_unilateral(problems, single=False, starts=body_starts, guess_depth=depth)
     return solve_batches(problems)
 
 

@@ -10,9 +10,10 @@ are held is settled here, the outer loop of an active-set method:
 1. start with the pairs the problem holds and those that touch at
    the first guess (``−``:data:`GUESS_DEPTH` ``≤ g ≤`` :data:`~underact.bodies.START_GAP`; a
    pair deeper through at the guess is no contact carried over but a guess that does not meet
-   the constraints, such as a linkage's guess with its loops open, and is left to step 2), one
-   per two bodies (:attr:`~underact.bodies.BodyContacts.groups`) — or with the pairs given
-   (a map node: those of its parent still pushing there to first order);
+   the constraints, such as a linkage's guess with its loops open, and is left to step 2; a
+   map, whose guesses are predicted equilibria, takes a pair through at any depth:
+   ``guess_depth``), one per two bodies (:attr:`~underact.bodies.BodyContacts.groups`) — or
+   with the pairs given (a map node: those of its parent still pushing there to first order);
 2. solve; the pairs that now penetrate (``g <`` −:data:`~underact.bodies.ADD_GAP`, hpp-fcl's
    distance at the solution) join — of several, those that meet first on the straight path
    from the first guess to the solution — and the problem is solved again from where they
@@ -50,11 +51,15 @@ def solve_unilateral(
     *,
     single: bool = False,
     starts: Sequence[tuple[int, ...] | None] | None = None,
+    guess_depth: float = GUESS_DEPTH,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
     ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
     ``starts``: for each problem the pairs it starts holding, exactly (``None``: step 1 of the
-    module), such as those of a map node's parent still pushing at the node to first order."""
+    module), such as those of a map node's parent still pushing at the node to first order;
+    ``guess_depth`` [m]: the deepest interpenetration at the first guess that step 1 takes as
+    a contact (a map's guesses are predicted equilibria: a pair through at one is a contact
+    the step crosses, held from the start instead of found after a solve without it)."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
     n = len(problems)
@@ -73,7 +78,8 @@ def solve_unilateral(
             current[i] = replace(p, bodies=tuple(sorted(chosen)))
         else:
             gaps = _gaps(p, p.guess)
-            near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
+            touch = (gaps <= START_GAP) & (gaps >= -guess_depth) & np.isfinite(gaps)
+            near = np.flatnonzero(touch).tolist()
             given = {bodies.groups[k] for k in p.bodies}
             start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
             if start:
