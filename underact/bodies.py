@@ -29,6 +29,7 @@ stop (a real finger's links are shaped around the joint, which a box drawn for e
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -739,10 +740,16 @@ class BodyContacts:
     #: Each shape's placement in its body frame as ``(R, t)`` arrays.
     _shape_in_frame: list[tuple[FloatArray, FloatArray]] = field(default_factory=list, repr=False)
 
+    #: hpp-fcl's distance result of each pair, read in place (the geometry data's results are
+    #: a vector fixed when it is created; reading through these costs a seventh of iterating
+    #: over it anew, 5 µs against 35 µs for the tripod's 37 pairs).
+    _results: list[Any] = field(default_factory=list, repr=False)
+
     def __post_init__(self) -> None:
         self._shape_in_frame = [
             (np.array(m.rotation), np.array(m.translation)) for m in self._placements
         ]
+        self._results = list(self._geometry_data.distanceResults)
 
     @classmethod
     def of(
@@ -910,7 +917,7 @@ class BodyContacts:
         if q_pin.ndim > 1:
             return np.array([self.gaps(row) for row in q_pin]).reshape(len(q_pin), len(self.pairs))
         pin.computeDistances(self.model, self._data, self.geometry, self._geometry_data, q_pin)
-        results = self._geometry_data.distanceResults
+        results = self._results
         gaps = np.array([r.min_distance for r in results])
         for k in np.flatnonzero(~(gaps > 0.0)).tolist():  # through, touching, or no number
             r = results[k]
@@ -1035,16 +1042,17 @@ class BodyContacts:
         point within its shape's bounding sphere (deep interpenetration can leave EPA with
         points at ±10³⁰⁸ m, which are finite)."""
         gap, pa, pb, normal = out
-        if not (np.isfinite(gap) and np.all(np.isfinite(normal))):
+        if not (math.isfinite(gap) and bool(np.isfinite(normal).all())):
             return False
         if gap > 0.0:  # GJK's witnesses of shapes apart are on them
             return True
+        placed = self._geometry_data.oMg
         for point, g in zip((pa, pb), self._ends[k], strict=True):
-            centre = self._geometry_data.oMg[g].translation
-            offset = np.asarray(point) - centre
-            if not float(np.abs(offset).max()) <= self._reach[g]:  # (no square of 10³⁰⁸)
+            offset = np.asarray(point) - placed[g].translation
+            reach = self._reach[g]
+            if not float(np.abs(offset).max()) <= reach:  # (no square of 10³⁰⁸)
                 return False
-            if not float(np.linalg.norm(offset)) <= self._reach[g]:
+            if not float(offset @ offset) <= reach * reach:
                 return False
         return True
 
