@@ -377,7 +377,7 @@ def _package_versions() -> tuple[tuple[str, str], ...]:
 
 
 #: The fraction of the way to its first limit a cut prediction goes (:func:`_predict`).
-_SHORT = 1.0 - 1e-9
+_CUT = 0.5
 
 
 def _predict(
@@ -397,14 +397,14 @@ def _predict(
     .. math::  δq = 5\,(q_b ⊖ q_p) + h\,(4 T_p + 2 T_b)\,u ,
 
     an error of ``O(h⁴)`` instead of ``O(h²)``, so that one Newton step usually converges.
-    A prediction that crosses a limit is cut where it first reaches one, ``q_p ⊕ s δq`` with
-    ``s`` just short (:data:`_SHORT`) of the largest ``s ∈ [0, 1]`` that keeps every
-    coordinate within its limits (the tangent is
-    not valid past a limit: it could land on another branch; a distal flexure's coordinates
-    move about 0.1 rad per 0.25 mm step near the pinch's buckling, and starting those nodes
-    from the parent cost the SQP 10–29 iterations). A parent without a tangent, or a cut
-    prediction still outside the limits (a coordinate not linear in ``δq``), gives the parent
-    itself.
+    A prediction that crosses a limit is cut halfway (:data:`_CUT`) to the first limit it
+    reaches, ``q_p ⊕ s δq`` with ``s`` half the largest ``s ∈ [0, 1]`` that keeps every
+    coordinate within its limits: the tangent is not valid past a limit (it could land on
+    another branch), a start on the limit itself sets the soft mode against its bound (QP
+    steps of 4–8 rad near the 20 mm pinch's buckling at a 1 mm step), and a start at the parent
+    costs the SQP 10–29 iterations there (a distal flexure's coordinates move about 0.1 rad per
+    0.25 mm step). A parent without a tangent, or a cut prediction still outside the limits (a
+    coordinate not linear in ``δq``), gives the parent itself.
     """
     n = len(which)
     if n == 0:
@@ -437,9 +437,7 @@ def _predict(
         reach = np.where(out_lo, lo, hi) - x0
         span = np.where(crossing, x1 - x0, 1.0)
         room = np.where(crossing, np.clip(reach / span, 0.0, 1.0), 1.0)
-        # just short of the limit: its rounding must not put it past (and the start back on
-        # the parent, the other way in another batch)
-        move = move * np.where(crossing.any(axis=-1), room.min(axis=-1) * _SHORT, 1.0)[:, None]
+        move = move * np.where(crossing.any(axis=-1), room.min(axis=-1) * _CUT, 1.0)[:, None]
     predicted = grasp.integrate(start, move)
     x = grasp.difference(zero, predicted)
     use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
