@@ -161,3 +161,36 @@ def test_path_parsing() -> None:
     )
     with pytest.raises(underact.InvalidArgumentError, match="waypoint 2"):
         parse_path("0,0; 2", 2)
+
+
+def test_a_prediction_that_crosses_a_limit_is_cut_halfway_to_it(pinch) -> None:  # type: ignore[no-untyped-def]
+    """``_predict``: a move within the limits is the tangent's; one that would cross a limit
+    goes half the way to the first limit it reaches, every coordinate by the same fraction;
+    a parent without a tangent is its own prediction."""
+    from underact.manifold import _predict
+
+    grasp, ig, _ = pinch
+    q = ig.equilibrium.q
+    lo, hi = grasp.limits()
+    zero = grasp.initial_guess_zero()
+    x0 = grasp.difference(zero, q)
+    room = np.where(np.isfinite(hi), hi - x0, np.inf)
+    i = int(np.argmin(np.where(room > 1e-3, room, np.inf)))  # a coordinate with room to go
+    step = 0.001
+    rng = np.random.default_rng(2)
+    tangent = np.zeros((grasp.nv, len(grasp.tendons)))
+    tangent[:, 0] = 1e-3 * rng.normal(size=grasp.nv) * np.isfinite(hi) * np.isfinite(lo)
+    tangent[i, 0] = 3.0 * room[i] / step  # three times the way to its upper limit
+    inside = tangent.copy()
+    inside[i, 0] = 0.5 * room[i] / step
+    frontier = [((0, 0), 0, q, tangent), ((0, 1), 0, q, inside), ((0, 2), 0, q, None)]
+    which = [(0, 0, 1), (1, 0, 1), (2, 0, 1)]
+    cut, within, parent = _predict(grasp, frontier, which, [None] * 3, step)
+    np.testing.assert_allclose(grasp.difference(q, within), step * inside[:, 0], atol=1e-15)
+    np.testing.assert_array_equal(parent, q)
+    moved = grasp.difference(q, cut)
+    s = room[i] / (3.0 * room[i])  # the fraction that reaches the limit
+    np.testing.assert_allclose(moved, 0.5 * s * step * tangent[:, 0], atol=1e-15)
+    x = grasp.difference(zero, cut)
+    assert np.all((x >= lo) & (x <= hi))
+    assert x[i] == pytest.approx(x0[i] + 0.5 * room[i], abs=1e-15)
