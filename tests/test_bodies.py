@@ -12,7 +12,15 @@ import pytest
 from gap_checks import gap_central_differences
 
 import underact
-from underact.bodies import Feature, GapModel, _Item, check_bodies, feature_of, gap_function
+from underact.bodies import (
+    Feature,
+    GapModel,
+    _Item,
+    check_bodies,
+    feature_of,
+    gap_function,
+    gap_functions,
+)
 from underact.errors import InvalidArgumentError
 
 
@@ -278,6 +286,83 @@ def test_one_contact_per_two_bodies_held_on_the_closest_shape(pinch_in_contact: 
         np.testing.assert_array_equal(g, g1)
         np.testing.assert_array_equal(jac, jac1)
         assert abs(g[0] - gaps[list(bodies.groups[k])].min()) < 1e-8
+
+
+@pytest.mark.parametrize("case", ["plane-point", "point-point", "point-line", "line-line"])
+def test_gap_functions_of_many_entries_are_each_entrys(case: str) -> None:
+    """``gap_functions`` on entries of different items, radii and signs at once gives, entry
+    by entry, what it gives for each alone (whose derivatives are checked above)."""
+    rng = np.random.default_rng(3)
+    models, xs = zip(*(_gap_items(case, rng) for _ in range(5)), strict=True)
+    radius = rng.uniform(0.0, 0.02, size=5)
+    sign = rng.choice([-1.0, 1.0], size=5)
+    x = [np.array([entry[i] for entry in xs]) for i in range(len(xs[0]))]
+    value, grad, hess = gap_functions(case, x, radius, sign, order=2)
+    assert grad is not None and hess is not None
+    for n, model in enumerate(models):
+        alone = GapModel(case, model.items, float(radius[n]), float(sign[n]))
+        v, g, h = gap_function(alone, xs[n])
+        assert value[n] == pytest.approx(v, rel=1e-14, abs=1e-15)
+        np.testing.assert_allclose(grad[n], g, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(hess[n], h, rtol=1e-12, atol=1e-12)
+    only, none_g, none_h = gap_functions(case, x, radius, sign, order=0)
+    np.testing.assert_array_equal(only, value)
+    assert none_g is None and none_h is None
+
+
+def test_batched_body_rows_equal_the_rows_of_each_configuration(pinch_in_contact: Any) -> None:
+    """``batch_rows`` / ``batch_curvature`` / ``batch_gaps`` on a batch of configurations,
+    each holding other pairs (other cases and frames: fingertip against fingertip, a
+    fingertip on the palm, the object on a proximal link, proximal against proximal), equal
+    the one-configuration rows row by row — on the grasp's batch state holding their frames
+    and on one without them — and their Jacobians and curvature match central differences
+    of the batch itself."""
+    grasp, eq = pinch_in_contact
+    bodies = grasp.bodies
+    rng = np.random.default_rng(11)
+    held = [(12, 0), (4, 14), (9, 15), (2, 13)]
+    Q = np.array([grasp.integrate(eq.q, 1e-3 * rng.normal(size=grasp.nv)) for _ in held])
+    nu = rng.normal(size=(len(held), 2))
+    every = sorted({k for h in held for k in h})
+    with_frames = grasp.state(Q, frames=bodies.frames_held(every))
+    without = grasp.state(Q)
+    assert not set(bodies.frames_held(every)) <= set(without.frames)
+    cases = set()
+    for state in (with_frames, without):
+        rows = bodies.batch_rows(state, held)
+        curv = bodies.batch_curvature(rows, nu)
+        gaps = bodies.batch_gaps(state, held)
+        alone = bodies.batch_gap_values(grasp.to_pinocchio(Q), held)
+        assert rows.gap.shape == (4, 2) and rows.jac.shape == (4, 2, grasp.nv)
+        for b, pairs in enumerate(held):
+            q_pin = grasp.to_pinocchio(Q[b])
+            g, jac, kept = bodies.rows(Q[b], q_pin, pairs)
+            cases |= {pg.model.case for pg, _ in kept}
+            np.testing.assert_allclose(rows.gap[b], g, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(rows.jac[b], jac, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(gaps[b], g, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(alone[b], g, rtol=0, atol=1e-15)
+            one = bodies.curvature(kept, nu[b])
+            np.testing.assert_allclose(curv[b], one, rtol=0, atol=1e-12 * np.abs(one).max())
+    assert {"plane-point", "point-line"} <= cases
+    # central differences of the batch: every row moved along the same tangent direction
+    rows = bodies.batch_rows(with_frames, held)
+    curv = bodies.batch_curvature(rows, nu)
+    h = 1e-7
+    num_j = np.zeros_like(rows.jac)
+    num_h = np.zeros_like(curv)
+    for i in range(grasp.nv):
+        e = np.zeros(grasp.nv)
+        e[i] = h
+        ends = []
+        for sign in (1.0, -1.0):
+            moved = np.array([grasp.integrate(q, sign * e) for q in Q])
+            state = grasp.state(moved, frames=bodies.frames_held(every))
+            ends.append(bodies.batch_rows(state, held))
+        num_j[:, :, i] = (ends[0].gap - ends[1].gap) / (2 * h)
+        num_h[:, i] = np.einsum("bk,bkv->bv", nu, ends[0].jac - ends[1].jac) / (2 * h)
+    np.testing.assert_allclose(rows.jac, num_j, atol=1e-7)
+    np.testing.assert_allclose(curv, num_h, atol=1e-5 * (1 + np.abs(curv).max()))
 
 
 @pytest.fixture(scope="module")
@@ -688,3 +773,37 @@ def test_the_tripods_squeeze_stop_does_not_depend_on_the_process() -> None:
         for seed in ("1", "2")
     }
     assert len(stops) == 1 and 0.00124 < float(stops.pop()) < 0.00127
+
+
+def test_a_pair_through_at_a_predicted_guess_is_held_from_the_start(monkeypatch: Any) -> None:
+    """The 20 mm pinch's first map level: two of its predicted guesses have the fingertips
+    0.37 mm through each other. With the map's ``guess_depth`` (any depth: a predicted
+    equilibrium) the pair is held from the first solve, in one active-set round instead of
+    two, and the equilibria are the same."""
+    from underact.equilibrium import solve_equilibria
+    from underact.equilibrium.unilateral import GUESS_DEPTH
+    from underact.manifold import map_manifold
+
+    grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=20mm")
+    root = underact.initial_grasp(grasp, squeeze=0.0015).equilibrium
+    levels: list[list[Any]] = []
+    map_manifold(grasp, root, step=0.00025, alpha_range=(-0.00025, 0.00025), observe=levels.append)
+    problems = levels[0]
+    gaps = [grasp.bodies.gaps(grasp.to_pinocchio(p.guess)).min() for p in problems]
+    assert sum(g < -GUESS_DEPTH for g in gaps) == 2
+    import underact.equilibrium.sqp as sqp
+
+    rounds = []
+    batches = sqp.solve_batches
+    monkeypatch.setattr(sqp, "solve_batches", lambda ps: rounds.append(len(ps)) or batches(ps))
+    by_default = solve_equilibria(problems, body_starts=[None] * len(problems))
+    assert len(rounds) == 2
+    rounds.clear()
+    predicted = solve_equilibria(
+        problems, body_starts=[None] * len(problems), guess_depth=float("inf")
+    )
+    assert len(rounds) == 1
+    for a, b in zip(by_default, predicted, strict=True):
+        assert a.converged and b.converged and a.problem.bodies == b.problem.bodies
+        np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-10)
+    assert sum(bool(r.problem.bodies) for r in predicted) == 2

@@ -29,6 +29,7 @@ stop (a real finger's links are shaped around the joint, which a box drawn for e
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -39,7 +40,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from underact.errors import InvalidArgumentError, ModelError
-from underact.kinematics import KinematicState, cross_matrix
+from underact.kinematics import KinematicState, cross_matrix, matvec
 
 FloatArray = NDArray[np.float64]
 
@@ -313,7 +314,22 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
 
 def _in_frame(feature: Feature, placement: pin.SE3) -> Feature:
     """The feature moved from the shape's frame into its body frame."""
-    R, t = placement.rotation, placement.translation
+    return _moved(feature, placement.rotation, placement.translation)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` over the last axis (without ``numpy.cross``'s checks, which cost more than the
+    product for one vector)."""
+    return np.asarray(a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT])
+
+
+#: Component ``i`` of ``a × b`` is ``a[_NEXT[i]] b[_PREV[i]] − a[_PREV[i]] b[_NEXT[i]]``.
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
+def _moved(feature: Feature, R: FloatArray, t: FloatArray) -> Feature:
+    """The feature under the placement ``x ↦ R x + t``."""
     origin, direction = R @ feature.origin + t, R @ feature.direction
     if feature.kind != "circle":
         return Feature(feature.kind, origin, direction, feature.radius)
@@ -471,116 +487,191 @@ def gap_model(
 
 
 def gap_function(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
-    """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x``."""
+    """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x`` (one
+    entry of :func:`gap_functions`; a rim case by :func:`_rim_gap`)."""
     if model.case in _RIM_CASES:
         return _rim_gap(model, x)
+    items = [np.asarray(v, dtype=float)[None] for v in x]
+    value, grad, hess = gap_functions(
+        model.case, items, np.array([model.radius]), np.array([model.sign]), order=2
+    )
+    assert grad is not None and hess is not None
+    return float(value[0]), grad[0], hess[0]
+
+
+def gap_functions(
+    case: str,
+    x: Sequence[FloatArray],
+    radius: FloatArray,
+    sign: FloatArray,
+    order: int = 2,
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    r"""``φ`` (N,), and for ``order ≥ 1`` ``∂φ/∂x`` (N, k, 3), for ``order 2`` ``∂²φ/∂x∂x``
+    (N, 3k, 3k), of ``N`` gaps of one point, line or plane ``case`` at once: ``x`` the ``k``
+    items, each ``(N, 3)`` world values, ``radius`` (N,) the radii subtracted, ``sign`` (N,)
+    the line–line signs (docs/derivations.md, "Body contacts"):
+
+    - ``plane-point``: ``φ = n·(c − o) − r``;
+    - ``point-point``: ``φ = |c_b − c_a| − r``;
+    - ``point-line``: ``φ = √(d·d − (u·d)²) − r``, ``d = c − o``;
+    - ``line-line``: ``φ = σ (v·d)/|v| − r``, ``v = u_a × u_b``, ``d = o_b − o_a``.
+    """
+    n_entries, k = len(radius), len(x)
     eye = np.eye(3)
-    k = len(x)
-    grad = np.zeros((k, 3))
-    hess = np.zeros((3 * k, 3 * k))
+    grad = np.zeros((n_entries, k, 3)) if order >= 1 else None
+    hess = np.zeros((n_entries, 3 * k, 3 * k)) if order >= 2 else None
 
     def block(i: int, j: int, m: FloatArray) -> None:
-        hess[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] += m
+        assert hess is not None
+        hess[:, 3 * i : 3 * i + 3, 3 * j : 3 * j + 3] += m
         if i != j:
-            hess[3 * j : 3 * j + 3, 3 * i : 3 * i + 3] += m.T
+            hess[:, 3 * j : 3 * j + 3, 3 * i : 3 * i + 3] += m.swapaxes(-1, -2)
 
-    if model.case == "plane-point":  # φ = n·(c − o) − r
+    def dot(a: FloatArray, b: FloatArray) -> FloatArray:
+        return np.einsum("ni,ni->n", a, b)
+
+    def outer(a: FloatArray, b: FloatArray) -> FloatArray:
+        return a[:, :, None] * b[:, None, :]
+
+    if case == "plane-point":  # φ = n·(c − o) − r
         n, o, c = x
-        grad[:] = [c - o, -n, n]
-        block(0, 1, -eye)
-        block(0, 2, eye)
-        return float(n @ (c - o)) - model.radius, grad, hess
-    if model.case == "point-point":  # φ = |c_b − c_a| − r
+        if grad is not None:
+            grad[:, 0], grad[:, 1], grad[:, 2] = c - o, -n, n
+        if hess is not None:
+            block(0, 1, -eye[None])
+            block(0, 2, eye[None])
+        return dot(n, c - o) - radius, grad, hess
+    if case == "point-point":  # φ = |c_b − c_a| − r
         ca, cb = x
         d = cb - ca
-        length = float(np.linalg.norm(d))
-        e = d / length
-        p = (eye - np.outer(e, e)) / length
-        grad[:] = [-e, e]
-        block(0, 0, p)
-        block(1, 1, p)
-        block(0, 1, -p)
-        return length - model.radius, grad, hess
-    if model.case == "point-line":  # φ = √(d·d − (u·d)²) − r, d = c − o
+        length = np.sqrt(dot(d, d))
+        e = d / length[:, None]
+        if grad is not None:
+            grad[:, 0], grad[:, 1] = -e, e
+        if hess is not None:
+            p = (eye - outer(e, e)) / length[:, None, None]
+            block(0, 0, p)
+            block(1, 1, p)
+            block(0, 1, -p)
+        return length - radius, grad, hess
+    if case == "point-line":  # φ = √(d·d − (u·d)²) − r, d = c − o
         c, o, u = x
         d = c - o
-        a = float(u @ d)
-        f = float(d @ d) - a * a
-        s = float(np.sqrt(max(f, 0.0)))
-        f_d, f_u = 2.0 * (d - a * u), -2.0 * a * d
-        f_dd = 2.0 * (eye - np.outer(u, u))
-        f_du = -2.0 * (np.outer(u, d) + a * eye)
-        f_uu = -2.0 * np.outer(d, d)
-        s3 = 4.0 * s**3
+        a = dot(u, d)
+        s = np.sqrt(np.maximum(dot(d, d) - a * a, 0.0))
+        if grad is not None or hess is not None:
+            f_d, f_u = 2.0 * (d - a[:, None] * u), -2.0 * a[:, None] * d
+            s2 = (2.0 * s)[:, None]
+            p_d, p_u = f_d / s2, f_u / s2
+        if grad is not None:
+            grad[:, 0], grad[:, 1], grad[:, 2] = p_d, -p_d, p_u
+        if hess is not None:
+            f_dd = 2.0 * (eye - outer(u, u))
+            f_du = -2.0 * (outer(u, d) + a[:, None, None] * eye)
+            f_uu = -2.0 * outer(d, d)
+            s2m, s3 = s2[:, :, None], (4.0 * s**3)[:, None, None]
 
-        def second(fxy: FloatArray, fx: FloatArray, fy: FloatArray) -> FloatArray:
-            return np.asarray(fxy / (2.0 * s) - np.outer(fx, fy) / s3)
+            def second(fxy: FloatArray, fx: FloatArray, fy: FloatArray) -> FloatArray:
+                return np.asarray(fxy / s2m - outer(fx, fy) / s3)
 
-        p_d, p_u = f_d / (2.0 * s), f_u / (2.0 * s)
-        p_dd, p_du, p_uu = second(f_dd, f_d, f_d), second(f_du, f_d, f_u), second(f_uu, f_u, f_u)
-        grad[:] = [p_d, -p_d, p_u]
-        block(0, 0, p_dd)
-        block(1, 1, p_dd)
-        block(0, 1, -p_dd)
-        block(0, 2, p_du)
-        block(1, 2, -p_du)
-        block(2, 2, p_uu)
-        return s - model.radius, grad, hess
+            p_dd, p_du = second(f_dd, f_d, f_d), second(f_du, f_d, f_u)
+            block(0, 0, p_dd)
+            block(1, 1, p_dd)
+            block(0, 1, -p_dd)
+            block(0, 2, p_du)
+            block(1, 2, -p_du)
+            block(2, 2, second(f_uu, f_u, f_u))
+        return s - radius, grad, hess
     # line-line: φ = σ (v·d)/|v| − r, v = u_a × u_b, d = o_b − o_a
     oa, ua, ob, ub = x
-    sg = model.sign
-    v = np.cross(ua, ub)
-    nu = float(np.linalg.norm(v))
+    sg = sign
+    v = _cross(ua, ub)
+    nu = np.sqrt(dot(v, v))
     d = ob - oa
-    vd = float(v @ d)
-    h_d = v / nu
-    h_v = d / nu - vd * v / nu**3
-    h_dv = eye / nu - np.outer(v, v) / nu**3
-    h_vv = -(np.outer(d, v) + np.outer(v, d)) / nu**3 - vd * (
-        eye / nu**3 - 3 * np.outer(v, v) / nu**5
-    )
+    vd = dot(v, d)
+    value = sg * vd / nu - radius
+    if grad is None:
+        return value, grad, hess
+    n1, n3 = nu[:, None], (nu**3)[:, None]
+    h_d = v / n1
+    h_v = d / n1 - vd[:, None] * v / n3
     va, vb = -cross_matrix(ub), cross_matrix(ua)  # ∂v/∂u_a, ∂v/∂u_b
-    grad[:] = [-h_d, va.T @ h_v, h_d, vb.T @ h_v]
-    grad *= sg
-    block(0, 1, -sg * h_dv @ va)
-    block(0, 3, -sg * h_dv @ vb)
-    block(2, 1, sg * h_dv @ va)
-    block(2, 3, sg * h_dv @ vb)
-    block(1, 1, sg * va.T @ h_vv @ va)
-    block(3, 3, sg * vb.T @ h_vv @ vb)
-    block(1, 3, sg * (va.T @ h_vv @ vb - cross_matrix(h_v)))
-    return sg * vd / nu - model.radius, grad, hess
+    grad[:, 0], grad[:, 2] = -h_d, h_d
+    grad[:, 1] = matvec(va.swapaxes(-1, -2), h_v)
+    grad[:, 3] = matvec(vb.swapaxes(-1, -2), h_v)
+    grad *= sg[:, None, None]
+    if hess is not None:
+        m1, m3, m5 = n1[:, :, None], n3[:, :, None], (nu**5)[:, None, None]
+        vv = outer(v, v)
+        h_dv = eye / m1 - vv / m3
+        h_vv = -(outer(d, v) + outer(v, d)) / m3 - vd[:, None, None] * (eye / m3 - 3 * vv / m5)
+        s3 = sg[:, None, None]
+        vat, vbt = va.swapaxes(-1, -2), vb.swapaxes(-1, -2)
+        block(0, 1, -s3 * h_dv @ va)
+        block(0, 3, -s3 * h_dv @ vb)
+        block(2, 1, s3 * h_dv @ va)
+        block(2, 3, s3 * h_dv @ vb)
+        block(1, 1, s3 * vat @ h_vv @ va)
+        block(3, 3, s3 * vbt @ h_vv @ vb)
+        block(1, 3, s3 * (vat @ h_vv @ vb - cross_matrix(h_v)))
+    return value, grad, hess
 
 
-def _point_case(
-    case: str, c: FloatArray, rest: Sequence[FloatArray], radius: float
-) -> tuple[float, FloatArray, FloatArray]:
-    """``F``, ``∂F/∂c`` and ``∂²F/∂c²`` of a point case in its point ``c`` alone (the other
-    items ``rest`` held), for the search along a rim."""
+def _point_cases(
+    case: str, c: FloatArray, rest: Sequence[FloatArray], radius: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``F`` (N,), ``∂F/∂c`` (N, 3) and ``∂²F/∂c²`` (N, 3, 3) of ``N`` entries of a point case
+    in its point ``c`` alone (the other items ``rest`` held), for the search along a rim."""
+    eye = np.eye(3)
     if case == "plane-point":  # F = n·(c − o) − r
         n, o = rest
-        return float(n @ (c - o)) - radius, n, np.zeros((3, 3))
+        return np.einsum("ni,ni->n", n, c - o) - radius, n, np.zeros((len(c), 3, 3))
     if case == "point-point":  # F = |p − c| − r
         d = rest[0] - c
-        length = float(np.linalg.norm(d))
-        e = d / length
-        return length - radius, -e, (np.eye(3) - np.outer(e, e)) / length
+        length = np.sqrt(np.einsum("ni,ni->n", d, d))
+        e = d / length[:, None]
+        hess = (eye - e[:, :, None] * e[:, None, :]) / length[:, None, None]
+        return length - radius, -e, hess
     o, u = rest  # point-line: F = √f − r, f = d·d − (u·d)², d = c − o
     d = c - o
-    a = float(u @ d)
-    s = float(np.sqrt(max(float(d @ d) - a * a, 0.0)))
-    f_d = 2.0 * (d - a * u)
-    f_dd = 2.0 * (np.eye(3) - np.outer(u, u))
-    return s - radius, f_d / (2.0 * s), f_dd / (2.0 * s) - np.outer(f_d, f_d) / (4.0 * s**3)
+    a = np.einsum("ni,ni->n", u, d)
+    s = np.sqrt(np.maximum(np.einsum("ni,ni->n", d, d) - a * a, 0.0))
+    f_d = 2.0 * (d - a[:, None] * u)
+    f_dd = 2.0 * (eye - u[:, :, None] * u[:, None, :])
+    s1, s3 = (2.0 * s)[:, None, None], (4.0 * s**3)[:, None, None]
+    return s - radius, f_d / s1[:, :, 0], f_dd / s1 - f_d[:, :, None] * f_d[:, None, :] / s3
 
 
 def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
-    r"""A rim against a face, a rounded point or a rounded line: ``φ(x) = min_θ F(x, θ)``, ``F``
-    the point case (:data:`_RIM_CASES`) at the rim's point ``c(θ) = o + R (cos θ e1 + sin θ e2)``
-    (items ``o, e1, e2`` first, then the other feature's).
+    """:func:`_rim_gaps` of one entry."""
+    value, grad, hess = _rim_gaps(
+        model.case,
+        [np.asarray(v, dtype=float)[None] for v in x],
+        np.array([model.radius]),
+        np.array([model.ring]),
+        np.array([model.angle]),
+        2,
+    )
+    assert grad is not None and hess is not None
+    return float(value[0]), grad[0], hess[0]
 
-    ``θ*`` by safeguarded Newton steps from :attr:`GapModel.angle`; then, by the envelope
-    theorem and the implicit function theorem on ``F_θ(x, θ*(x)) = 0``,
+
+def _rim_gaps(
+    case: str,
+    x: Sequence[FloatArray],
+    radius: FloatArray,
+    ring: FloatArray,
+    angle: FloatArray,
+    order: int = 2,
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    r"""``N`` gaps of a rim against a face, a rounded point or a rounded line at once (each
+    as :func:`gap_functions` returns them): ``φ(x) = min_θ F(x, θ)``, ``F`` the point case
+    (:data:`_RIM_CASES`) at the rim's point ``c(θ) = o + R (cos θ e1 + sin θ e2)`` (items
+    ``o, e1, e2`` first, then the other feature's; ``ring`` the radii ``R``).
+
+    ``θ*`` by safeguarded Newton steps from ``angle`` (each entry its own steps, until its
+    own step is below 10⁻¹² rad); then, by the envelope theorem and the implicit function
+    theorem on ``F_θ(x, θ*(x)) = 0``,
 
     .. math::  ∇φ = F_x, \qquad ∇²φ = F_{xx} − F_{xθ} F_{θx} / F_{θθ} ,
 
@@ -590,54 +681,79 @@ def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArra
     ``F_θθ = c'ᵀ F_cc c' + F_c·c''``. Where ``F_θθ ≤ 0`` (every rim point equally close) the
     correction is left out: the rim's point is then a vertex, exact to first order."""
     centre, e1, e2, *rest = (np.asarray(v, dtype=float) for v in x)
-    base_case, ic = _RIM_CASES[model.case]
-    ring = model.ring
+    base_case, ic = _RIM_CASES[case]
+    n = len(radius)
 
-    def at(theta: float) -> tuple[float, float, float]:
-        """``F``, ``F_θ`` and ``F_θθ`` at ``θ``."""
-        cs, sn = np.cos(theta), np.sin(theta)
-        radial = ring * (cs * e1 + sn * e2)
-        tangent = ring * (cs * e2 - sn * e1)  # c'(θ); c''(θ) = −radial
-        value, f_c, f_cc = _point_case(base_case, centre + radial, rest, model.radius)
-        return value, float(f_c @ tangent), float(tangent @ f_cc @ tangent - f_c @ radial)
+    def at(theta: FloatArray, sel: NDArray[np.intp]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``F``, ``F_θ`` and ``F_θθ`` of the entries ``sel`` at their ``θ``."""
+        cs, sn, r = np.cos(theta)[:, None], np.sin(theta)[:, None], ring[sel, None]
+        radial = r * (cs * e1[sel] + sn * e2[sel])
+        tangent = r * (cs * e2[sel] - sn * e1[sel])  # c'(θ); c''(θ) = −radial
+        value, f_c, f_cc = _point_cases(
+            base_case, centre[sel] + radial, [v[sel] for v in rest], radius[sel]
+        )
+        f_t = np.einsum("ni,ni->n", f_c, tangent)
+        f_tt = np.einsum("ni,nij,nj->n", tangent, f_cc, tangent) - np.einsum(
+            "ni,ni->n", f_c, radial
+        )
+        return value, f_t, f_tt
 
-    theta = model.angle
-    value, f_t, f_tt = at(theta)
+    theta = np.array(angle, dtype=float)
+    every = np.arange(n)
+    value, f_t, f_tt = at(theta, every)
+    going = every
     for _ in range(_RIM_STEPS):
-        step = -f_t / f_tt if f_tt > 0.0 else -np.copysign(_RIM_MAX_STEP, f_t)
-        step = float(np.clip(step, -_RIM_MAX_STEP, _RIM_MAX_STEP))
-        trial = at(theta + step)
-        while trial[0] > value and abs(step) > 1e-9:  # (below: Newton's last, rounding)
-            step *= 0.5
-            trial = at(theta + step)
-        theta += step
-        value, f_t, f_tt = trial
-        if abs(step) <= 1e-12:
+        if not going.size:
             break
+        ft, ftt = f_t[going], f_tt[going]
+        newton = np.divide(-ft, ftt, out=np.zeros_like(ft), where=ftt > 0.0)
+        step = np.where(ftt > 0.0, newton, -np.copysign(_RIM_MAX_STEP, ft))
+        step = np.clip(step, -_RIM_MAX_STEP, _RIM_MAX_STEP)
+        tv, tft, tftt = at(theta[going] + step, going)
+        worse = (tv > value[going]) & (np.abs(step) > 1e-9)  # (below: Newton's last, rounding)
+        while worse.any():
+            step[worse] *= 0.5
+            sub = going[worse]
+            tv[worse], tft[worse], tftt[worse] = at(theta[sub] + step[worse], sub)
+            worse = (tv > value[going]) & (np.abs(step) > 1e-9)
+        theta[going] += step
+        value[going], f_t[going], f_tt[going] = tv, tft, tftt
+        going = going[np.abs(step) > 1e-12]
     cs, sn = np.cos(theta), np.sin(theta)
-    tangent = ring * (cs * e2 - sn * e1)
-    base = GapModel(base_case, [], model.radius)
-    c = centre + ring * (cs * e1 + sn * e2)
-    value, g, h = gap_function(base, [*rest[:ic], c, *rest[ic:]])
-    c3 = slice(3 * ic, 3 * ic + 3)
     a, b = ring * cs, ring * sn
+    tangent = b[:, None] * -e1 + a[:, None] * e2
+    c = centre + a[:, None] * e1 + b[:, None] * e2
+    base_order = 2 if order >= 2 else order
+    value, g, h = gap_functions(
+        base_case, [*rest[:ic], c, *rest[ic:]], radius, np.ones(n), base_order
+    )
+    if g is None:
+        return value, None, None
+    c3 = slice(3 * ic, 3 * ic + 3)
     kb = len(rest) + 1
     k = kb + 2
     eye = np.eye(3)
-    T = np.zeros((3 * kb, 3 * k))  # ∂x_b/∂x
-    T[c3, 0:3], T[c3, 3:6], T[c3, 6:9] = eye, a * eye, b * eye
+    T = np.zeros((n, 3 * kb, 3 * k))  # ∂x_b/∂x
+    T[:, c3, 0:3] = eye
+    T[:, c3, 3:6] = a[:, None, None] * eye
+    T[:, c3, 6:9] = b[:, None, None] * eye
     for j in range(kb):
         if j != ic:
             col = 9 + 3 * (j if j < ic else j - 1)
-            T[3 * j : 3 * j + 3, col : col + 3] = eye
-    grad_flat = T.T @ g.reshape(-1)
-    hess = T.T @ h @ T
-    if f_tt > 0.0:
-        f_xt = T.T @ (h[:, c3] @ tangent)
-        f_xt[3:6] -= b * g[ic]
-        f_xt[6:9] += a * g[ic]
-        hess -= np.outer(f_xt, f_xt) / f_tt
-    return value, grad_flat.reshape(k, 3), 0.5 * (hess + hess.T)
+            T[:, 3 * j : 3 * j + 3, col : col + 3] = eye
+    Tt = T.swapaxes(-1, -2)
+    grad = (Tt @ g.reshape(n, -1, 1))[..., 0].reshape(n, k, 3)
+    if h is None:
+        return value, grad, None
+    hess = Tt @ h @ T
+    curved = f_tt > 0.0
+    if curved.any():
+        f_xt = (Tt @ (h[:, :, c3] @ tangent[:, :, None]))[..., 0]
+        f_xt[:, 3:6] -= b[:, None] * g[:, ic]
+        f_xt[:, 6:9] += a[:, None] * g[:, ic]
+        scale = np.divide(1.0, f_tt, out=np.zeros_like(f_tt), where=curved)
+        hess -= scale[:, None, None] * f_xt[:, :, None] * f_xt[:, None, :]
+    return value, grad, 0.5 * (hess + hess.swapaxes(-1, -2))
 
 
 # ---------------------------------------------------------------------- the pairs of a grasp
@@ -688,6 +804,19 @@ class BodyContacts:
     _supports: dict[int, Any] = field(default_factory=dict, repr=False)
     #: Whether the hand moves in the plane (``z`` normal to it): one tangent per contact.
     planar: bool = False
+    #: Each shape's placement in its body frame as ``(R, t)`` arrays.
+    _shape_in_frame: list[tuple[FloatArray, FloatArray]] = field(default_factory=list, repr=False)
+
+    #: hpp-fcl's distance result of each pair, read in place (the geometry data's results are
+    #: a vector fixed when it is created; reading through these costs a seventh of iterating
+    #: over it anew, 5 µs against 35 µs for the tripod's 37 pairs).
+    _results: list[Any] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        self._shape_in_frame = [
+            (np.array(m.rotation), np.array(m.translation)) for m in self._placements
+        ]
+        self._results = list(self._geometry_data.distanceResults)
 
     @classmethod
     def of(
@@ -856,7 +985,7 @@ class BodyContacts:
         if q_pin.ndim > 1:
             return np.array([self.gaps(row) for row in q_pin]).reshape(len(q_pin), len(self.pairs))
         pin.computeDistances(self.model, self._data, self.geometry, self._geometry_data, q_pin)
-        results = self._geometry_data.distanceResults
+        results = self._results
         gaps = np.array([r.min_distance for r in results])
         for k in np.flatnonzero(~(gaps > 0.0)).tolist():  # through, touching, or no number
             r = results[k]
@@ -870,37 +999,64 @@ class BodyContacts:
         geometry placements of that configuration still in the geometry data); ``world``: its
         items in world coordinates at this configuration instead of in the bodies' frames."""
         i, j = self._ends[k]
-        oMg_a, oMg_b = self._geometry_data.oMg[i], self._geometry_data.oMg[j]
-        wb_s = oMg_b.actInv(d.point_b[k])
-        normal = d.normal[k]
-        fa_s = feature_of(self._shapes[i], oMg_a.actInv(d.point_a[k]), oMg_a.rotation.T @ normal)
-        fb_s = feature_of(self._shapes[j], wb_s, -(oMg_b.rotation.T @ normal))
+        placed = self._geometry_data.oMg
+        oMg_a, oMg_b = placed[i], placed[j]
+        ra, ta, rb, tb = oMg_a.rotation, oMg_a.translation, oMg_b.rotation, oMg_b.translation
+        pa, pb, normal = d.point_a[k], d.point_b[k], d.normal[k]
+        wa_s, wb_s = (pa - ta) @ ra, (pb - tb) @ rb  # in the shapes' frames
+        na_s = normal @ ra
+        fa_s = feature_of(self._shapes[i], wa_s, na_s)
+        fb_s = feature_of(self._shapes[j], wb_s, -(normal @ rb))
         sign = 0.0
         if fa_s.kind == "line" and fb_s.kind == "line":
-            v = np.cross(oMg_a.rotation @ fa_s.direction, oMg_b.rotation @ fb_s.direction)
-            if float(np.linalg.norm(v)) > 1e-9:
-                sign = 1.0 if float(v @ d.normal[k]) >= 0.0 else -1.0
-        wa_s = oMg_a.actInv(d.point_a[k])
-        na_s = oMg_a.rotation.T @ normal
+            v = _cross(ra @ fa_s.direction, rb @ fb_s.direction)
+            if float(np.sqrt(v @ v)) > 1e-9:
+                sign = 1.0 if float(v @ normal) >= 0.0 else -1.0
         if world:  # the model on world values (the geometry placements of this configuration)
-            fa, fb, wb = _in_frame(fa_s, oMg_a), _in_frame(fb_s, oMg_b), d.point_b[k]
-            na, wa = normal, d.point_a[k]
+            fa, fb, wb = _moved(fa_s, ra, ta), _moved(fb_s, rb, tb), pb
+            na, wa = normal, pa
         else:
-            fa, fb = _in_frame(fa_s, self._placements[i]), _in_frame(fb_s, self._placements[j])
-            wb = self._placements[j].act(wb_s)
-            na, wa = self._placements[i].rotation @ na_s, self._placements[i].act(wa_s)
+            (sa, oa), (sb, ob) = self._shape_in_frame[i], self._shape_in_frame[j]
+            fa, fb = _moved(fa_s, sa, oa), _moved(fb_s, sb, ob)
+            wb = sb @ wb_s + ob
+            na, wa = sa @ na_s, sa @ wa_s + oa
         model = gap_model(fa, fb, wb, sign, na, wa)
         return PairGeometry(self.pairs[k], (self._frames[i], self._frames[j]), model)
 
     def gap_values(self, q_pin: FloatArray, active: Sequence[int]) -> FloatArray:
         """The gaps ``g`` (k,) of the ``active`` pairs at one configuration as :meth:`rows`
-        computes them, without their derivatives (for the line search)."""
-        d = self.active_distances(q_pin, self._members(active))
-        out = np.empty(len(active))
-        for r, k in enumerate(self.touching(active, d.gap)):
-            pg = self.pair_geometry(k, d, world=True)
-            out[r] = gap_function(pg.model, [item.local for item in pg.model.items])[0]
+        computes them, without their derivatives (for the line search;
+        :meth:`batch_gap_values` of a batch of one)."""
+        return self.batch_gap_values(np.asarray(q_pin)[None], [tuple(active)])[0]
+
+    def batch_gap_values(self, q_pin: FloatArray, held: Sequence[Sequence[int]]) -> FloatArray:
+        """The gaps ``g`` (B, k) of the pairs ``held[b]`` (k each) at each configuration
+        ``q_pin[b]`` (B, nq_pin), each the exact gap of the closest pair of its group as
+        :meth:`batch_rows` holds it, without derivatives (the line search's): hpp-fcl names
+        the features per configuration, then one evaluation of the gap function per case."""
+        q_pin = np.asarray(q_pin)
+        geoms = [
+            self._chosen(row, h, closest=True, world=True)
+            for row, h in zip(q_pin, held, strict=True)
+        ]
+        out = np.empty((len(geoms), len(held[0]) if len(held) else 0))
+        for case, entries in _by_case(geoms).items():
+            models = [geoms[b][r].model for b, r in entries]
+            x = [np.array([m.items[i].local for m in models]) for i in range(len(models[0].items))]
+            value, _, _ = _case_derivatives(case, models, x, 0)
+            for (b, r), v in zip(entries, value.tolist(), strict=True):
+                out[b, r] = v
         return out
+
+    def _chosen(
+        self, q_pin: FloatArray, pairs: Sequence[int], *, closest: bool, world: bool
+    ) -> list[PairGeometry]:
+        """The gap models of ``pairs`` at one configuration (``closest``: of the closest pair
+        of each one's group, :meth:`touching`; ``world``: items in world coordinates)."""
+        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
+        d = self.active_distances(q_pin, members)
+        chosen = self.touching(pairs, d.gap) if closest else [int(k) for k in pairs]
+        return [self.pair_geometry(k, d, world=world) for k in chosen]
 
     def touching(self, active: Sequence[int], gaps: FloatArray) -> list[int]:
         """For each active pair, the pair of its group (:attr:`groups`) of least gap in
@@ -954,16 +1110,17 @@ class BodyContacts:
         point within its shape's bounding sphere (deep interpenetration can leave EPA with
         points at ±10³⁰⁸ m, which are finite)."""
         gap, pa, pb, normal = out
-        if not (np.isfinite(gap) and np.all(np.isfinite(normal))):
+        if not (math.isfinite(gap) and bool(np.isfinite(normal).all())):
             return False
         if gap > 0.0:  # GJK's witnesses of shapes apart are on them
             return True
+        placed = self._geometry_data.oMg
         for point, g in zip((pa, pb), self._ends[k], strict=True):
-            centre = self._geometry_data.oMg[g].translation
-            offset = np.asarray(point) - centre
-            if not float(np.abs(offset).max()) <= self._reach[g]:  # (no square of 10³⁰⁸)
+            offset = np.asarray(point) - placed[g].translation
+            reach = self._reach[g]
+            if not float(np.abs(offset).max()) <= reach:  # (no square of 10³⁰⁸)
                 return False
-            if not float(np.linalg.norm(offset)) <= self._reach[g]:
+            if not float(offset @ offset) <= reach * reach:
                 return False
         return True
 
@@ -981,7 +1138,8 @@ class BodyContacts:
     def _state(
         self, q: FloatArray, q_pin: FloatArray, frames: list[int], order: int
     ) -> KinematicState:
-        """The kinematics of ``frames`` at one configuration (kept on their supports)."""
+        """The kinematics of ``frames`` at one configuration or a batch (kept on their
+        supports)."""
         from underact.kinematics import frame_support
 
         for f in frames:
@@ -991,6 +1149,12 @@ class BodyContacts:
             self.model, self._data, q_pin, self.G, q, frames, order=order, supports=self._supports
         )
 
+    def frames_held(self, pairs: Sequence[int]) -> list[int]:
+        """The Pinocchio frames the rows of ``pairs`` can read: those of every pair of their
+        groups (a row is on whichever is closest). A state holding them serves
+        :meth:`batch_rows` without a kinematic evaluation of its own."""
+        return self.frames_of(self._members(pairs))
+
     def rows(
         self, q: FloatArray, q_pin: FloatArray, active: Sequence[int], order: int = 1
     ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
@@ -998,7 +1162,7 @@ class BodyContacts:
         ``active`` pairs at one configuration, each on the pair of its group that is closest
         (:meth:`touching`), and what their curvature needs (:meth:`curvature` evaluates the
         second derivatives itself when asked, so ``order`` is kept for the callers'
-        symmetry)."""
+        symmetry). :meth:`batch_rows` of a batch of one."""
         return self.pair_rows(q, q_pin, active, order, closest=True)
 
     def pair_rows(
@@ -1012,36 +1176,85 @@ class BodyContacts:
     ) -> tuple[FloatArray, FloatArray, list[tuple[PairGeometry, KinematicState]]]:
         """:meth:`rows` on exactly the shapes of ``pairs`` (``closest``: on the closest pair of
         each one's group instead)."""
-        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
-        d = self.active_distances(q_pin, members)
-        chosen = self.touching(pairs, d.gap) if closest else list(pairs)
-        geoms = [self.pair_geometry(k, d) for k in chosen]
-        state = self._state(q, q_pin, self.frames_of(chosen), 1)
-        g = np.empty(len(chosen))
-        jac = np.empty((len(chosen), self.G.shape[1]))
-        kept = []
-        for r, pg in enumerate(geoms):
-            x, jx = _items(state, pg)
-            value, grad, _ = gap_function(pg.model, x)
-            g[r] = value
-            jac[r] = sum(gk @ jk for gk, jk in zip(grad, jx, strict=True))
-            kept.append((pg, state))
-        return g, jac, kept
+        geoms = self._chosen(q_pin, pairs, closest=closest, world=False)
+        state = self._state(q, q_pin, self.frames_of([pg.pair.index for pg in geoms]), 1)
+        g, jac, _ = _evaluate_rows(state, [geoms], 1)
+        return g[0], jac[0], [(pg, state) for pg in geoms]
+
+    def batch_geometry(
+        self, state: KinematicState, held: Sequence[Sequence[int]]
+    ) -> list[list[PairGeometry]]:
+        """For each configuration of ``state`` (one for a single state), the gap models of
+        the pairs ``held[b]``, each on the closest pair of its group (hpp-fcl's distances and
+        the features that touch, configuration by configuration)."""
+        q_pin = np.asarray(state.q_pin).reshape(-1, self.model.nq)
+        return [
+            self._chosen(row, h, closest=True, world=False)
+            for row, h in zip(q_pin, held, strict=True)
+        ]
+
+    def _kinematics(
+        self, state: KinematicState, geoms: Sequence[Sequence[PairGeometry]]
+    ) -> KinematicState:
+        """``state`` if it holds the frames ``geoms`` read, else a state of theirs at the
+        same configurations."""
+        frames = list(dict.fromkeys(f for row in geoms for pg in row for f in pg.frames))
+        if set(frames) <= set(state.frames):
+            return state
+        return self._state(state.q, state.q_pin, frames, state.order)
+
+    def batch_gaps(
+        self,
+        state: KinematicState,
+        held: Sequence[Sequence[int]],
+        geometry: list[list[PairGeometry]] | None = None,
+    ) -> FloatArray:
+        """The gaps ``(…, k)`` of :meth:`batch_rows` without their Jacobians (the line
+        search's), ``geometry`` from :meth:`batch_geometry` where known."""
+        geoms = self.batch_geometry(state, held) if geometry is None else geometry
+        g = _evaluate_rows(self._kinematics(state, geoms), geoms, 0)[0]
+        return g if state.shape else g[0]
+
+    def batch_rows(
+        self,
+        state: KinematicState,
+        held: Sequence[Sequence[int]],
+        geometry: list[list[PairGeometry]] | None = None,
+    ) -> BodyRows:
+        """The rows of the pairs ``held[b]`` (k each; one sequence per configuration of
+        ``state``, one for a single state) at each configuration of ``state``, each on the
+        closest pair of its group (:meth:`batch_geometry`, or ``geometry`` where known):
+        the gaps and Jacobians of all rows of each case at once, on the kinematics of
+        ``state`` (a state of its own, of the frames they read, where ``state`` lacks
+        them)."""
+        geoms = self.batch_geometry(state, held) if geometry is None else geometry
+        state = self._kinematics(state, geoms)
+        g, jac, cases = _evaluate_rows(state, geoms, min(state.order, 2))
+        if not state.shape:
+            g, jac = g[0], jac[0]
+        return BodyRows(g, jac, geoms, state, cases)
 
     def curvature(
         self, kept: list[tuple[PairGeometry, KinematicState]], nu: FloatArray
     ) -> FloatArray:
-        """``Σ_k ν_k ∇²g_k`` of the active pairs (``kept`` from :meth:`rows`)."""
-        nv = self.G.shape[1]
-        out = np.zeros((nv, nv))
-        second: KinematicState | None = None
-        for (pg, state), weight in zip(kept, nu, strict=True):
-            if weight == 0.0:
-                continue
-            if second is None:
-                second = self._state(state.q, state.q_pin, state.frames, 2)
-            out += weight * gap_hessian(second, pg)
-        return out
+        """``Σ_k ν_k ∇²g_k`` of the active pairs (``kept`` from :meth:`rows`; one
+        configuration): :meth:`batch_curvature` of a batch of one."""
+        if not kept:
+            return np.zeros((self.G.shape[1], self.G.shape[1]))
+        state = kept[0][1]
+        rows = BodyRows(np.zeros(0), np.zeros(0), [[pg for pg, _ in kept]], state)
+        return self.batch_curvature(rows, nu)
+
+    def batch_curvature(self, rows: BodyRows, nu: FloatArray) -> FloatArray:
+        """``Σ_k ν_k ∇²g_k`` (…, nv, nv) of the rows (from :meth:`batch_rows`) with multipliers
+        ``nu`` (…, k): ``Σ_k ν_k (Jᵀ ∂²φ/∂x∂x J + Σ_i ∂φ/∂x_i · ∇²x_i)`` (:func:`gap_hessian`),
+        the first term of all rows of a case at once, the second one contraction of each
+        frame's kinematic Hessian for every row (docs/derivations.md, "Body contacts")."""
+        state, cases = rows.state, rows.cases
+        if state.order < 2 or not cases:
+            state = self._state(state.q, state.q_pin, state.frames, 2)
+            cases = _evaluate_rows(state, rows.geometry, 2)[2]
+        return _curvature_rows(state, len(rows.geometry), cases, np.asarray(nu, dtype=float))
 
     # ------------------------------------------------------------------ friction
     @property
@@ -1127,6 +1340,191 @@ class BodyContacts:
         return anchor.with_tangents(keep)
 
 
+@dataclass
+class _CaseRows:
+    """The rows of one gap case in a batch: where they are and their gap function's
+    derivatives at the items (``N`` rows, ``k`` items)."""
+
+    rows: NDArray[np.intp]  # (N,) configuration of each
+    slots: NDArray[np.intp]  # (N,) its place among its configuration's rows
+    models: list[GapModel]
+    frames: list[NDArray[np.intp]]  # per item, the frame (N,) it is fixed in
+    grad: FloatArray  # (N, k, 3)
+    hess: FloatArray | None  # (N, 3k, 3k), order 2
+    jac: FloatArray  # (N, 3k, nv), the items' Jacobians
+
+
+@dataclass
+class BodyRows:
+    """The rows of the body pairs held, evaluated at one configuration or a batch
+    (:meth:`BodyContacts.batch_rows`).
+
+    Attributes:
+        gap: ``g`` (…, k) [m], the leading axes the state's.
+        jac: ``∂g/∂q`` (…, k, nv) [m per unit of each tangent coordinate].
+        geometry: For each configuration, the gap models of its ``k`` rows (each on the
+            closest pair of its group).
+        state: The kinematics they were evaluated on.
+    """
+
+    gap: FloatArray
+    jac: FloatArray
+    geometry: list[list[PairGeometry]]
+    state: KinematicState
+    cases: list[_CaseRows] = field(default_factory=list, repr=False)
+
+
+def _by_case(geoms: Sequence[Sequence[PairGeometry]]) -> dict[str, list[tuple[int, int]]]:
+    """The entries ``(configuration, row)`` of each gap case, in order."""
+    out: dict[str, list[tuple[int, int]]] = {}
+    for b, row in enumerate(geoms):
+        for r, pg in enumerate(row):
+            out.setdefault(pg.model.case, []).append((b, r))
+    return out
+
+
+def _case_derivatives(
+    case: str, models: Sequence[GapModel], x: Sequence[FloatArray], order: int
+) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    """:func:`gap_functions` (a rim case: :func:`_rim_gaps`) of ``N`` entries of one case
+    (``x`` its items, ``(N, 3)`` each)."""
+    radius = np.array([m.radius for m in models])
+    if case not in _RIM_CASES:
+        return gap_functions(case, x, radius, np.array([m.sign for m in models]), order)
+    ring = np.array([m.ring for m in models])
+    return _rim_gaps(case, x, radius, ring, np.array([m.angle for m in models]), order)
+
+
+def _batch_axis(state: KinematicState, a: FloatArray) -> FloatArray:
+    """``a`` of a state's frame with a leading batch axis (of one for a single state)."""
+    return a if state.shape else a[None]
+
+
+def _gather(
+    state: KinematicState, rows: NDArray[np.intp], frames: Sequence[int], order: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Rotations ``(N, 3, 3)``, positions ``(N, 3)`` and (``order ≥ 1``) Jacobians
+    ``(N, 6, nv)`` of the frames ``frames[n]`` at configurations ``rows[n]``."""
+    n = len(rows)
+    rot = np.empty((n, 3, 3))
+    pos = np.empty((n, 3))
+    jac = np.empty((n, 6, state.nv) if order else (0,))
+    frame_of = np.asarray(frames)
+    for f in dict.fromkeys(frames):
+        sel = np.flatnonzero(frame_of == f)
+        at = rows[sel]
+        rot[sel] = _batch_axis(state, state.rotation(f))[at]
+        pos[sel] = _batch_axis(state, state.position(f))[at]
+        if order:
+            jac[sel] = _batch_axis(state, state.jacobian(f))[at]
+    return rot, pos, jac
+
+
+def _case_items(
+    state: KinematicState,
+    geoms: Sequence[Sequence[PairGeometry]],
+    entries: list[tuple[int, int]],
+    order: int = 1,
+) -> tuple[
+    list[GapModel], NDArray[np.intp], list[FloatArray], list[FloatArray], list[NDArray[np.intp]]
+]:
+    """The models of ``entries`` (one case), their configurations, and their items' world
+    values, (``order ≥ 1``) Jacobians and frames, one ``(N, 3)``, ``(N, 3, nv)`` and
+    ``(N,)`` array per item:
+    ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a frame, ``R l`` and
+    ``−[R l]× J_ω`` of a vector."""
+    pgs = [geoms[b][r] for b, r in entries]
+    models = [pg.model for pg in pgs]
+    rows = np.array([b for b, _ in entries], dtype=np.intp)
+    n = len(rows)
+    each = np.arange(n)
+    # the frames of the two bodies of each entry, gathered once
+    sides = [_gather(state, rows, [pg.frames[s] for pg in pgs], order) for s in (0, 1)]
+    rot2 = np.stack([sides[0][0], sides[1][0]])
+    pos2 = np.stack([sides[0][1], sides[1][1]])
+    jac2 = np.stack([sides[0][2], sides[1][2]]) if order else None
+    x, jx, frames = [], [], []
+    frame2 = np.array([pg.frames for pg in pgs], dtype=np.intp).T  # (2, N)
+    for i, first in enumerate(models[0].items):
+        side = np.array([m.items[i].side for m in models], dtype=np.intp)
+        local = np.array([m.items[i].local for m in models])
+        r = matvec(rot2[side, each], local)
+        frames.append(frame2[side, each])
+        xi = pos2[side, each] + r if first.point else r
+        x.append(xi)
+        if jac2 is not None:
+            jac = jac2[side, each]
+            turn = -cross_matrix(r) @ jac[:, 3:, :]  # ω × r
+            jx.append(jac[:, :3, :] + turn if first.point else turn)
+    return models, rows, x, jx, frames
+
+
+def _evaluate_rows(
+    state: KinematicState, geoms: Sequence[Sequence[PairGeometry]], order: int
+) -> tuple[FloatArray, FloatArray, list[_CaseRows]]:
+    """Gaps ``(B, k)``, for ``order ≥ 1`` Jacobians ``(B, k, nv)`` and what the curvature
+    needs (``order 2``: the gap function's second derivatives too) of the rows ``geoms[b]``
+    at the configurations of ``state`` (one for a single state): ``∂g/∂q = Σ_i ∂φ/∂x_i J_i``,
+    all rows of a case at once."""
+    k = len(geoms[0]) if geoms else 0
+    if any(len(row) != k for row in geoms):
+        raise ValueError("body rows: every configuration of a batch holds as many pairs")
+    gap = np.empty((len(geoms), k))
+    jac = np.empty((len(geoms), k, state.nv) if order else (0,))
+    cases = []
+    for case, entries in _by_case(geoms).items():
+        models, rows, x, jx, frames = _case_items(state, geoms, entries, order)
+        value, grad, hess = _case_derivatives(case, models, x, order)
+        slots = np.array([r for _, r in entries], dtype=np.intp)
+        gap[rows, slots] = value
+        if order:
+            assert grad is not None
+            J = np.concatenate(jx, axis=1)  # (N, 3k, nv)
+            jac[rows, slots] = (grad.reshape(len(rows), 1, -1) @ J)[:, 0]
+            cases.append(_CaseRows(rows, slots, models, frames, grad, hess, J))
+    return gap, jac, cases
+
+
+def _curvature_rows(
+    state: KinematicState, n_conf: int, cases: Sequence[_CaseRows], nu: FloatArray
+) -> FloatArray:
+    """``Σ_k ν_k ∇²g_k`` (…, nv, nv) at the ``n_conf`` configurations of an order-2 ``state``
+    of the rows ``cases`` (:func:`_evaluate_rows` at order 2), ``nu`` (…, k) (see
+    :meth:`BodyContacts.batch_curvature`)."""
+    nv = state.nv
+    weights = np.asarray(nu, dtype=float).reshape(n_conf, -1)
+    out = np.zeros((n_conf, nv, nv))
+    # the second-derivative terms of each frame, (local, weight, point) with a batch axis:
+    # one per (case, item, row slot, point), where each configuration appears once
+    terms: dict[int, list[tuple[FloatArray, FloatArray, bool]]] = {}
+    for c in cases:
+        w = weights[c.rows, c.slots]
+        if not np.any(w):
+            continue
+        assert c.hess is not None
+        J = c.jac
+        np.add.at(out, c.rows, w[:, None, None] * (J.swapaxes(-1, -2) @ c.hess @ J))
+        wg = w[:, None, None] * c.grad  # (N, k, 3)
+        for i, first in enumerate(c.models[0].items):
+            frames = c.frames[i]
+            for f in dict.fromkeys(frames.tolist()):
+                for s in dict.fromkeys(c.slots.tolist()):
+                    sel = np.flatnonzero((frames == f) & (c.slots == s) & (w != 0.0))
+                    if not sel.size:
+                        continue
+                    local = np.zeros((n_conf, 3))
+                    weight = np.zeros((n_conf, 3))
+                    local[c.rows[sel]] = [c.models[n].items[i].local for n in sel.tolist()]
+                    weight[c.rows[sel]] = wg[sel, i]
+                    terms.setdefault(f, []).append((local, weight, first.point))
+    for frame, each in terms.items():
+        if not state.shape:
+            each = [(local[0], weight[0], point) for local, weight, point in each]
+        out += _batch_axis(state, state.weighted_second_derivative(frame, each))
+    out = 0.5 * (out + out.swapaxes(-1, -2))
+    return out if state.shape else out[0]
+
+
 def _triple(v: FloatArray) -> tuple[float, float, float]:
     return (float(v[0]), float(v[1]), float(v[2]))
 
@@ -1141,31 +1539,20 @@ def _row_basis(rows: FloatArray) -> FloatArray:
 
 
 def _items(state: KinematicState, pg: PairGeometry) -> tuple[list[FloatArray], list[FloatArray]]:
-    """World values and Jacobians ``(3, nv)`` of the gap model's items."""
-    x, jx = [], []
-    for item in pg.model.items:
-        frame = pg.frames[item.side]
-        if item.point:
-            x.append(state.point(frame, item.local))
-            jx.append(state.point_jacobian(frame, item.local))
-        else:
-            x.append(state.vector(frame, item.local))
-            jx.append(state.vector_jacobian(frame, item.local))
-    return x, jx
+    """World values and Jacobians ``(3, nv)`` of the gap model's items at one configuration
+    (:func:`_case_items` of one entry)."""
+    _, _, x, jx, _ = _case_items(state, [[pg]], [(0, 0)], 1)
+    return [v[0] for v in x], [j[0] for j in jx]
 
 
 def gap_hessian(state: KinematicState, pg: PairGeometry) -> FloatArray:
-    r"""``∇²g`` of an active pair: ``Σ_ij J_iᵀ ∂²φ/∂x_i∂x_j J_j + Σ_i ∂φ/∂x_i · ∇²x_i``
-    (symmetrised; docs/derivations.md, "Body contacts")."""
-    x, jx = _items(state, pg)
-    _, grad, hess = gap_function(pg.model, x)
-    J = np.concatenate(jx, axis=0)  # (3k, nv)
-    out = J.T @ hess @ J
-    for item, gk in zip(pg.model.items, grad, strict=True):
-        out += state.weighted_second_derivative(
-            pg.frames[item.side], [(item.local, gk, item.point)]
-        )
-    return 0.5 * (out + out.T)
+    r"""``∇²g`` of an active pair at one configuration (an order-2 ``state``):
+    ``Σ_ij J_iᵀ ∂²φ/∂x_i∂x_j J_j + Σ_i ∂φ/∂x_i · ∇²x_i`` (symmetrised; docs/derivations.md,
+    "Body contacts"), the curvature of the batch (:meth:`BodyContacts.batch_curvature`) for
+    one row of weight 1."""
+    cases = _evaluate_rows(state, [[pg]], 2)[2]
+    out = _curvature_rows(state, 1, cases, np.ones(1))
+    return out if not state.shape else out[0]
 
 
 __all__ = [
@@ -1176,12 +1563,14 @@ __all__ = [
     "BodyAnchor",
     "BodyContacts",
     "BodyPair",
+    "BodyRows",
     "ExcludedPair",
     "Feature",
     "GapModel",
     "check_bodies",
     "feature_of",
     "gap_function",
+    "gap_functions",
     "gap_hessian",
     "gap_model",
 ]

@@ -56,6 +56,11 @@ class _Rows:
         self.anchors = (
             anchors if anchors is not None and any(a != problem.anchors for a in anchors) else None
         )
+        # the frames the body rows read, evaluated with the grasp's (one kinematic evaluation
+        # for the contacts, the tendons and the body rows of every row of the batch)
+        bodies = problem.grasp.bodies
+        every = {k for h in held or [problem.bodies] for k in h} | set(problem.bodies)
+        self.frames = bodies.frames_held(sorted(every)) if bodies is not None and every else []
 
     def _pairs(self, rows: NDArray[np.int64]) -> list[tuple[int, ...]] | None:
         """The pairs held by ``rows`` (``None``: the problem's, in every row)."""
@@ -66,11 +71,12 @@ class _Rows:
         return None if self.anchors is None else [self.anchors[r] for r in rows.tolist()]
 
     def state(self, q: FloatArray) -> Any:
+        frames = self.frames
         if self.single:
-            return self.grasp.state(q[0])
+            return self.grasp.state(q[0], frames=frames)
         if self.looped:  # one state per row (each keeps its own frames)
-            return [self.grasp.state(row) for row in q]
-        return self.grasp.state(q)
+            return [self.grasp.state(row, frames=frames) for row in q]
+        return self.grasp.state(q, frames=frames)
 
     def _map(self, fn: Any, state: Any, *args: Any) -> FloatArray:
         """``fn(state, *args)`` per row, stacked (``args`` sliced by row)."""
@@ -165,14 +171,18 @@ def solve_equilibria(
     *,
     body_starts: Sequence[tuple[int, ...] | None] | None = None,
     body_origins: Sequence[FloatArray | None] | None = None,
+    guess_depth: float | None = None,
 ) -> list[Equilibrium]:
     """:func:`solve_batches`, inside the active set of the unilateral body contacts where the
     grasp has them (:func:`~underact.equilibrium.unilateral.solve_unilateral`, ``body_starts``
-    its ``starts``, ``body_origins`` its ``origins``)."""
+    its ``starts``, ``body_origins`` its ``origins``, ``guess_depth`` its own where given)."""
     if problems and any(_with_bodies(p) for p in problems):
-        from underact.equilibrium.unilateral import solve_unilateral
+        from underact.equilibrium.unilateral import GUESS_DEPTH, solve_unilateral
 
-        return solve_unilateral(problems, single=False, starts=body_starts, origins=body_origins)
+        depth = GUESS_DEPTH if guess_depth is None else guess_depth
+        return solve_unilateral(
+            problems, single=False, starts=body_starts, origins=body_origins, guess_depth=depth
+        )
     return solve_batches(problems)
 
 

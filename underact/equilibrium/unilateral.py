@@ -10,9 +10,10 @@ are held is settled here, the outer loop of an active-set method:
 1. start with the pairs the problem holds and those that touch at
    the first guess (``−``:data:`GUESS_DEPTH` ``≤ g ≤`` :data:`~underact.bodies.START_GAP`; a
    pair deeper through at the guess is no contact carried over but a guess that does not meet
-   the constraints, such as a linkage's guess with its loops open, and is left to step 2), one
-   per two bodies (:attr:`~underact.bodies.BodyContacts.groups`) — or with the pairs given
-   (a map node: those of its parent still pushing there to first order);
+   the constraints, such as a linkage's guess with its loops open, and is left to step 2; a
+   map, whose guesses are predicted equilibria, takes a pair through at any depth:
+   ``guess_depth``), one per two bodies (:attr:`~underact.bodies.BodyContacts.groups`) — or
+   with the pairs given (a map node: those of its parent still pushing there to first order);
 2. solve; the pairs that now penetrate (``g <`` −:data:`~underact.bodies.ADD_GAP`, hpp-fcl's
    distance at the solution) join — of several, those that meet first on the straight path
    from the first guess to the solution — and the problem is solved again from where they
@@ -52,6 +53,7 @@ def solve_unilateral(
     starts: Sequence[tuple[int, ...] | None] | None = None,
     origins: Sequence[np.ndarray | None] | None = None,
     stop_entering: bool = False,
+    guess_depth: float = GUESS_DEPTH,
 ) -> list[Equilibrium]:
     """Solve the problems with their body contacts as unilateral constraints (see the module);
     ``single``: one problem, solved as :func:`~underact.equilibrium.solve_equilibrium` does;
@@ -69,7 +71,11 @@ def solve_unilateral(
 
     ``stop_entering``: a problem whose solution a pair penetrates (step 2) is not solved again
     but returned as it is, converged with a ``clearance`` below −``ADD_GAP`` (a caller that
-    only needs to know that a contact begins, such as a continuation step to be cut)."""
+    only needs to know that a contact begins, such as a continuation step to be cut).
+
+    ``guess_depth`` [m]: the deepest interpenetration at the first guess that step 1 takes as
+    a contact (a map's guesses are predicted equilibria: a pair through at one is a contact
+    the step crosses, held from the start instead of found after a solve without it)."""
     from underact.equilibrium.sqp import solve_batches, solve_single
 
     n = len(problems)
@@ -95,10 +101,24 @@ def solve_unilateral(
             )
         else:
             gaps = _gaps(p, p.guess)
-            near = np.flatnonzero((gaps <= START_GAP) & (gaps >= -GUESS_DEPTH)).tolist()
+            touch = (gaps <= START_GAP) & (gaps >= -guess_depth) & np.isfinite(gaps)
+            near = np.flatnonzero(touch).tolist()
             given = {bodies.groups[k] for k in p.bodies}
             start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
             if start:
+                origin = None if origins is None else origins[i]
+                through = [k for k in start if gaps[k] < 0.0]
+                # through at the guess (a map node's, its parent moved by the predictor):
+                # with friction set where they touch on the way from the parent, not at
+                # points of bodies through each other
+                if (
+                    p.grasp.body_friction
+                    and origin is not None
+                    and through
+                    and np.all(_gaps(p, origin)[through] >= 0.0)
+                ):
+                    met = _first_to_touch(p, origin, p.guess, through)[1]
+                    _holding(p, tuple(sorted(through)), anchors[i], met)
                 current[i] = _holding(p, tuple(sorted({*p.bodies, *start})), anchors[i], p.guess)
         tried[i].add(_key(bodies, current[i].bodies))
         pending.append(i)
