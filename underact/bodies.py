@@ -1094,7 +1094,7 @@ class BodyContacts:
         ``active`` pairs at one configuration, each on the pair of its group that is closest
         (:meth:`touching`), and what their curvature needs (:meth:`curvature` evaluates the
         second derivatives itself when asked, so ``order`` is kept for the callers'
-        symmetry). :meth:`batch_rows` of a batch of one."""
+        symmetry); the evaluation of :meth:`batch_rows` on one configuration."""
         return self.pair_rows(q, q_pin, active, order, closest=True)
 
     def pair_rows(
