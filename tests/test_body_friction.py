@@ -281,18 +281,22 @@ def test_a_contact_met_on_the_way_from_the_parent_is_set_where_it_touches(cradle
     alone it sticks elsewhere."""
     from dataclasses import replace
 
-    from underact.equilibrium.unilateral import solve_unilateral
+    from underact.equilibrium.unilateral import GUESS_DEPTH, solve_unilateral
 
     grasp, initial, eq = cradle["friction"]
     _, _, inside = cradle["ignore"]  # the push without body contacts: into the link
     (pair,) = eq.problem.bodies
     assert grasp.bodies.gaps(grasp.to_pinocchio(inside.q))[pair] < -5e-4
     problem = replace(eq.problem, guess=inside.q, bodies=(), anchors=())
-    (on_the_way,) = solve_unilateral([problem], origins=[initial.equilibrium.q])
-    (at_the_guess,) = solve_unilateral([problem])
-    assert on_the_way.converged and on_the_way.problem.bodies == (pair,)
-    np.testing.assert_allclose(on_the_way.q, eq.q, rtol=0, atol=1e-9)
-    assert np.abs(grasp.difference(eq.q, at_the_guess.q)).max() > 1e-5
+    origin = [initial.equilibrium.q]
+    # found through after a first solve without it, or (as a map does: guess_depth=inf) held
+    # from the first solve because the guess is through it
+    for depth in (GUESS_DEPTH, np.inf):
+        (on_the_way,) = solve_unilateral([problem], origins=origin, guess_depth=depth)
+        assert on_the_way.converged and on_the_way.problem.bodies == (pair,)
+        np.testing.assert_allclose(on_the_way.q, eq.q, rtol=0, atol=1e-9)
+        (at_the_guess,) = solve_unilateral([problem], guess_depth=depth)
+        assert np.abs(grasp.difference(eq.q, at_the_guess.q)).max() > 1e-5
 
 
 def test_a_report_loads_a_grasp_with_friction_step_by_step(
