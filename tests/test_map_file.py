@@ -343,7 +343,7 @@ def test_the_view_says_which_meshes_it_leaves_out(
     )
     path = replace(m, hand_text=replace(m.hand_text, urdf_xml=urdf)).save(tmp_path / "m.npz")
     code, _, err = run(capsys, "view", str(path), "--html", str(tmp_path / "m.html"))
-    assert code == 0
+    assert code == 0, err
     assert err.count("\n") == 1 and "not drawn" in err and "'/etc/passwd'" in err
 
 
