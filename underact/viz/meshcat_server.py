@@ -13,6 +13,7 @@ process die first (``PR_SET_PDEATHSIG``: strictly, when the thread that started 
 from __future__ import annotations
 
 import contextlib
+import os
 import subprocess
 import sys
 import tempfile
@@ -30,6 +31,14 @@ SERVER_TIMEOUT = 30.0
 # interface; its ZeroMQ socket is already on 127.0.0.1).
 _SERVER_CODE = """
 import sys
+if sys.platform.startswith("linux"):  # SIGKILL when the parent dies (PR_SET_PDEATHSIG = 1)
+    import ctypes, os, signal
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
+    except Exception:
+        pass
+    if os.getppid() != int(sys.argv[1]):  # the parent died before the line above
+        sys.exit(0)
 import tornado.web
 _listen = tornado.web.Application.listen
 def _listen_localhost(self, port, address=None, **kwargs):
@@ -58,12 +67,15 @@ def start_server(timeout: float = SERVER_TIMEOUT) -> tuple[subprocess.Popen[byte
         ViewerError: the server exited or printed no URLs within ``timeout`` seconds.
     """
     log = tempfile.TemporaryFile()  # noqa: SIM115 - the URLs, and whatever follows; closed below
+    # (the child asks for PR_SET_PDEATHSIG itself, after exec: a preexec_fn runs between fork
+    # and exec, where a lock another thread of this process held at the fork — an import or
+    # malloc lock, with Dask's or BLAS's threads about — can deadlock it; measured: now and
+    # then a server that never started within the timeout in a full test run)
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_CODE],
+        [sys.executable, "-u", "-c", _SERVER_CODE, str(os.getpid())],
         stdin=subprocess.DEVNULL,
         stdout=log,
         stderr=subprocess.DEVNULL,
-        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
     )
     try:
         deadline = time.monotonic() + timeout
@@ -85,15 +97,6 @@ def start_server(timeout: float = SERVER_TIMEOUT) -> tuple[subprocess.Popen[byte
         raise
     finally:
         log.close()
-
-
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child
-    """In the child: ask Linux to SIGKILL it when the parent dies (``PR_SET_PDEATHSIG``)."""
-    import ctypes
-    import signal
-
-    with contextlib.suppress(Exception):
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)
 
 
 def kill(proc: subprocess.Popen[bytes] | None) -> None:
