@@ -487,14 +487,16 @@ def gap_model(
 
 
 def gap_function(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
-    """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x`` (one
-    entry of :func:`gap_functions`; a rim case by :func:`_rim_gap`)."""
-    if model.case in _RIM_CASES:
-        return _rim_gap(model, x)
+    """``φ``, ``∂φ/∂x`` (k, 3) and ``∂²φ/∂x∂x`` (3k, 3k) of a gap at world items ``x``: one
+    entry of :func:`gap_functions`, or of :func:`_rim_gaps` for a rim case."""
     items = [np.asarray(v, dtype=float)[None] for v in x]
-    value, grad, hess = gap_functions(
-        model.case, items, np.array([model.radius]), np.array([model.sign]), order=2
-    )
+    radius = np.array([model.radius])
+    if model.case in _RIM_CASES:
+        value, grad, hess = _rim_gaps(
+            model.case, items, radius, np.array([model.ring]), np.array([model.angle]), 2
+        )
+    else:
+        value, grad, hess = gap_functions(model.case, items, radius, np.array([model.sign]), 2)
     assert grad is not None and hess is not None
     return float(value[0]), grad[0], hess[0]
 
@@ -640,20 +642,6 @@ def _point_cases(
     f_dd = 2.0 * (eye - u[:, :, None] * u[:, None, :])
     s1, s3 = (2.0 * s)[:, None, None], (4.0 * s**3)[:, None, None]
     return s - radius, f_d / s1[:, :, 0], f_dd / s1 - f_d[:, :, None] * f_d[:, None, :] / s3
-
-
-def _rim_gap(model: GapModel, x: Sequence[FloatArray]) -> tuple[float, FloatArray, FloatArray]:
-    """:func:`_rim_gaps` of one entry."""
-    value, grad, hess = _rim_gaps(
-        model.case,
-        [np.asarray(v, dtype=float)[None] for v in x],
-        np.array([model.radius]),
-        np.array([model.ring]),
-        np.array([model.angle]),
-        2,
-    )
-    assert grad is not None and hess is not None
-    return float(value[0]), grad[0], hess[0]
 
 
 def _rim_gaps(
