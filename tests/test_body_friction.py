@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 from test_body_mechanics import (
+    OBJECT_RADIUS,
     PRESSED,
     PUSH,
     _cradle_urdf,
@@ -20,6 +21,7 @@ from test_body_mechanics import (
     _Finger,
     _finger_urdf,
     _pressed_finger,
+    written_hand,
 )
 
 import underact
@@ -94,9 +96,7 @@ def test_tangent_rows_match_central_differences(name: str, shape: str, squeeze: 
 
 @pytest.fixture(scope="module")
 def finger(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    path = tmp_path_factory.mktemp("body_friction") / "finger-on-palm.urdf"
-    path.write_text(_finger_urdf())
-    hand = underact.load_hand(path)
+    hand = written_hand(tmp_path_factory, _finger_urdf(), "finger-on-palm.urdf")
     obj = underact.parse_object("cylinder:diameter=10mm")
     return underact.Grasp(hand, obj, bodies="friction"), underact.Grasp(hand, obj)
 
@@ -136,10 +136,8 @@ def test_only_rows_implied_without_the_inputs_are_left_out() -> None:
 
 @pytest.fixture(scope="module")
 def cradle(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    path = tmp_path_factory.mktemp("body_friction") / "cradle.urdf"
-    path.write_text(_cradle_urdf())
-    hand = underact.load_hand(path)
-    obj = underact.parse_object("cylinder:diameter=30mm")
+    hand = written_hand(tmp_path_factory, _cradle_urdf(), "cradle.urdf")
+    obj = underact.parse_object(f"cylinder:diameter={2e3 * OBJECT_RADIUS}mm")
     out = {}
     for bodies in ("friction", "contact", "ignore"):
         grasp = underact.Grasp(hand, obj, bodies=bodies)
@@ -183,7 +181,7 @@ def test_an_object_pushed_onto_a_link_sticks_where_it_touched(cradle: Any) -> No
     assert f > 0.1 and abs(s) > 0.05 * f  # friction does work here
     pads = []
     for fing, rows in zip((left, right), grasp.contact_rows, strict=True):
-        pads.append((c - 0.015 * fing.pad_normal, -eq.lam[rows][:2]))
+        pads.append((c - OBJECT_RADIUS * fing.pad_normal, -eq.lam[rows][:2]))
     friction = -s * t
     total = sum(force for _, force in pads) + f * u + friction + PUSH[:2]
     moment = sum(_cross(p - c, force) for p, force in pads) + _cross(
@@ -191,7 +189,7 @@ def test_an_object_pushed_onto_a_link_sticks_where_it_touched(cradle: Any) -> No
     )
     scale = np.abs(PUSH).max() + f
     np.testing.assert_allclose(total, 0.0, atol=1e-9 * scale)
-    assert abs(moment + PUSH[2]) < 1e-9 * scale * 0.015
+    assert abs(moment + PUSH[2]) < 1e-9 * scale * OBJECT_RADIUS
     np.testing.assert_allclose(eq.body_friction, [abs(s) / f], rtol=1e-12)
     assert np.abs(grasp.difference(sliding.q, eq.q)).max() > 1e-5  # it would have slid
     node = judge(eq)

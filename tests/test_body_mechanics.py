@@ -127,11 +127,16 @@ def _pressed_finger(alpha: float) -> tuple[np.ndarray, float, float]:
     return theta, float(tension), float(force)
 
 
+def written_hand(factory: pytest.TempPathFactory, urdf: str, name: str) -> Any:
+    """The hand of the URDF text ``urdf``, written to a temporary ``name``."""
+    path = factory.mktemp("body_mechanics") / name
+    path.write_text(urdf)
+    return underact.load_hand(path)
+
+
 @pytest.fixture(scope="module")
 def finger(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    path = tmp_path_factory.mktemp("body_mechanics") / "finger-on-palm.urdf"
-    path.write_text(_finger_urdf())
-    hand = underact.load_hand(path)
+    hand = written_hand(tmp_path_factory, _finger_urdf(), "finger-on-palm.urdf")
     obj = underact.parse_object("cylinder:diameter=10mm")  # far off: a free hand never meets it
     return underact.Grasp(hand, obj), underact.Grasp(hand, obj, bodies="ignore")
 
@@ -334,9 +339,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> float:
 
 @pytest.fixture(scope="module")
 def cradle(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    path = tmp_path_factory.mktemp("body_mechanics") / "cradle.urdf"
-    path.write_text(_cradle_urdf())
-    hand = underact.load_hand(path)
+    hand = written_hand(tmp_path_factory, _cradle_urdf(), "cradle.urdf")
     obj = underact.parse_object(f"cylinder:diameter={2e3 * OBJECT_RADIUS}mm")
     out = []
     for bodies in ("contact", "ignore"):
