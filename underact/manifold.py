@@ -534,7 +534,6 @@ def map_manifold(
     held_at: dict[int, tuple[tuple[int, ...], FloatArray, FloatArray | None]] = {
         0: (root.problem.bodies, root.body_forces, first.dforce_dalpha)
     }
-    table_q: dict[int, FloatArray] = {0: root.q}  # each frontier node's configuration
     while frontier:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
@@ -578,7 +577,7 @@ def map_manifold(
         # each child continues from its parent: with friction its contacts are set where the
         # parent holds them (they roll from there without slipping), and a pair its guess is
         # already through is met on the way from the parent
-        origins = [table_q[k] for k in parents]
+        origins = [frontier[f][2] for f, _, _ in which]
         if observe is not None:
             observe(problems)
         solved = (
@@ -598,7 +597,6 @@ def map_manifold(
                     node.equilibrium.body_forces,
                     node.dforce_dalpha,
                 )
-                table_q[index] = node.equilibrium.q
         if progress is not None:
             progress(len(table), len(frontier))
     seconds = time.perf_counter() - started
