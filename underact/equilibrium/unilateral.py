@@ -106,18 +106,9 @@ def solve_unilateral(
             given = {bodies.groups[k] for k in p.bodies}
             start = _one_per_group(bodies, [k for k in near if bodies.groups[k] not in given], gaps)
             if start:
-                origin = None if origins is None else origins[i]
                 through = [k for k in start if gaps[k] < 0.0]
-                # through at the guess (a map node's, its parent moved by the predictor):
-                # with friction set where they touch on the way from the parent, not at
-                # points of bodies through each other
-                if (
-                    p.grasp.body_friction
-                    and origin is not None
-                    and through
-                    and np.all(_gaps(p, origin)[through] >= 0.0)
-                ):
-                    met = _first_to_touch(p, origin, p.guess, through)[1]
+                met = _met_from(p, None if origins is None else origins[i], p.guess, through)
+                if met is not None:  # those set first, where they touch
                     _holding(p, tuple(sorted(through)), anchors[i], met)
                 current[i] = _holding(p, tuple(sorted({*p.bodies, *start})), anchors[i], p.guess)
         tried[i].add(_key(bodies, current[i].bodies))
@@ -162,15 +153,11 @@ def solve_unilateral(
                 entering, guess = _first_to_touch(p, first_guess, r.q, entering)
                 entering = list(_one_per_group(bodies, entering, gaps))
                 new = tuple(sorted(held | set(entering)))
-                origin = None if origins is None else origins[i]
-                anchor_at = guess
-                if p.grasp.body_friction and origin is not None and guess is first_guess:
-                    # the guess already through them (a map node's, its parent moved by the
-                    # predictor): with friction they are set where they touch on the way from
-                    # the parent, not at points of bodies through each other
-                    clear = _gaps(p, origin)[entering]
-                    if np.all(clear >= 0.0):
-                        anchor_at = _first_to_touch(p, origin, first_guess, entering)[1]
+                met = None
+                if guess is first_guess:  # the guess is already through them
+                    origin = None if origins is None else origins[i]
+                    met = _met_from(p, origin, first_guess, entering)
+                anchor_at = guess if met is None else met
             else:
                 forces = r.body_forces
                 if not forces.size or forces.min() >= -DROP_FORCE:
@@ -187,6 +174,20 @@ def solve_unilateral(
         pending = again
     assert all(r is not None for r in out)
     return [r for r in out if r is not None]
+
+
+def _met_from(
+    p: EquilibriumProblem, origin: np.ndarray | None, guess: np.ndarray, pairs: list[int]
+) -> np.ndarray | None:
+    """With friction, where ``pairs``, through at ``guess``, first touch on the way from
+    ``origin`` (a map node's parent, clear of them: the guess is the parent moved by the
+    predictor), so that their anchors are set there and not at points of bodies through each
+    other; ``None`` without friction, origin or pairs, or where the origin is not clear."""
+    if not (p.grasp.body_friction and origin is not None and pairs):
+        return None
+    if not np.all(_gaps(p, origin)[pairs] >= 0.0):
+        return None
+    return _first_to_touch(p, origin, guess, pairs)[1]
 
 
 def _holding(
