@@ -33,6 +33,14 @@ Held = tuple[int, ...] | list[tuple[int, ...]] | None
 Anchors = tuple[BodyAnchor, ...] | list[tuple[BodyAnchor, ...]] | None
 
 
+def _each_row(given: Any, own: tuple[Any, ...], rows: int) -> list[Any]:
+    """What each of ``rows`` configurations holds: ``given`` (one tuple for every row, or a
+    list of one per row), or the problem's ``own`` where it is ``None``."""
+    if given is None or isinstance(given, tuple):
+        return [own if given is None else given] * rows
+    return list(given)
+
+
 def _memo_key(held: tuple[int, ...] | list[tuple[int, ...]]) -> tuple[Any, ...]:
     """The state-memo key of the body rows of ``held``."""
     return ("underact.bodies", held if isinstance(held, tuple) else tuple(held))
@@ -202,9 +210,7 @@ class EquilibriumProblem:
 
     def _held(self, held: Held, rows: int) -> list[tuple[int, ...]]:
         """The pairs held in each of ``rows`` configurations."""
-        if held is None or isinstance(held, tuple):
-            return [self.bodies if held is None else held] * rows
-        return list(held)
+        return _each_row(held, self.bodies, rows)
 
     def _body_gaps(self, state: KinematicState, held: Held = None) -> FloatArray:
         """The gaps ``(…, k)`` of the body pairs held: from the rows where they were evaluated
@@ -271,9 +277,7 @@ class EquilibriumProblem:
 
     def _anchors(self, anchors: Anchors, rows: int) -> list[tuple[BodyAnchor, ...]]:
         """The anchors held in each of ``rows`` configurations."""
-        if anchors is None or isinstance(anchors, tuple):
-            return [self.anchors if anchors is None else anchors] * rows
-        return list(anchors)
+        return _each_row(anchors, self.anchors, rows)
 
     def _anchor_rows(
         self, state: KinematicState, anchors: Anchors = None

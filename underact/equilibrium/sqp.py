@@ -62,13 +62,18 @@ class _Rows:
         every = {k for h in held or [problem.bodies] for k in h} | set(problem.bodies)
         self.frames = bodies.frames_held(sorted(every)) if bodies is not None and every else []
 
-    def _pairs(self, rows: NDArray[np.int64]) -> list[tuple[int, ...]] | None:
-        """The pairs held by ``rows`` (``None``: the problem's, in every row)."""
-        return None if self.held is None else [self.held[r] for r in rows.tolist()]
-
-    def _anchors(self, rows: NDArray[np.int64]) -> list[tuple[BodyAnchor, ...]] | None:
-        """The anchors held by ``rows`` (``None``: the problem's, in every row)."""
-        return None if self.anchors is None else [self.anchors[r] for r in rows.tolist()]
+    def _held_args(self, rows: NDArray[np.int64]) -> tuple[list[Any], ...]:
+        """The body pairs and the anchors each of ``rows`` holds, as the last arguments of the
+        problem's functions (``held``, ``anchors``); none where every row holds the problem's
+        own."""
+        if self.held is None and self.anchors is None:
+            return ()
+        index = rows.tolist()
+        own = (self.problem.bodies, self.problem.anchors)
+        return tuple(
+            [mine] * len(index) if each is None else [each[r] for r in index]
+            for each, mine in zip((self.held, self.anchors), own, strict=True)
+        )
 
     def state(self, q: FloatArray) -> Any:
         frames = self.frames
@@ -98,31 +103,22 @@ class _Rows:
 
     def _map_held(self, fn: Any, state: Any, rows: NDArray[np.int64], *args: Any) -> FloatArray:
         """:meth:`_map` of ``fn(state, *args[, held, anchors])``, ``held`` the body pairs of
-        each of ``rows`` and ``anchors`` their anchors, where they are not the problem's own."""
-        pairs, anchors = self._pairs(rows), self._anchors(rows)
-        if pairs is None and anchors is None:
-            return self._map(fn, state, *args)
-        n = len(rows)
-        if pairs is None:
-            pairs = [self.problem.bodies] * n
-        if anchors is None:
-            anchors = [self.problem.anchors] * n
-        return self._map(fn, state, *args, pairs, anchors)
+        each of ``rows`` and ``anchors`` their anchors, where they are not the problem's own
+        (:meth:`_held_args`)."""
+        return self._map(fn, state, *args, *self._held_args(rows))
 
     def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
         return self._map_held(self.problem.constraint_residual, state, rows, self.alpha[rows])
 
     def constraints(self, state: Any, rows: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        alpha, held, anchors = self.alpha[rows], self._pairs(rows), self._anchors(rows)
+        alpha, held = self.alpha[rows], self._held_args(rows)
         if self.looped:
-            each = [None] * len(rows) if held is None else held
-            each_anchors = [None] * len(rows) if anchors is None else anchors
             pairs = [
-                self.problem.constraints(st, a, h, an)
-                for st, a, h, an in zip(state, alpha, each, each_anchors, strict=True)
+                self.problem.constraints(st, a, *(h[k] for h in held))
+                for k, (st, a) in enumerate(zip(state, alpha, strict=True))
             ]
             return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha, held, anchors)
+        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha, *held)
         if self.single:
             return np.asarray(c, dtype=np.float64)[None], np.asarray(jac, dtype=np.float64)[None]
         return np.asarray(c, dtype=np.float64), np.asarray(jac, dtype=np.float64)
