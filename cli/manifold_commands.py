@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from underact.bodies import TOUCHING_MODES
 from underact.cli._common import (
     FIGURES,
     MAX_TRAVEL,
@@ -147,7 +148,7 @@ def map(args: argparse.Namespace) -> int:
         )
     if n["rejected"]:
         out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
-    if summary["bodies"] in ("contact", "friction"):
+    if summary["bodies"] in TOUCHING_MODES:
         out.print(
             f"body contacts: {n['with_body_contacts']} of the stable grasps hold one or more "
             "(a finger on a finger, the palm or the object off its pads)"

@@ -175,8 +175,9 @@ class ReachableMap:
         """The clearance [m] below which bodies interpenetrate: 0, or with body contacts the
         judge's ``PENETRATION_TOL`` (a contact's own gap is 0 to hpp-fcl's rounding)."""
         from underact.analysis.judge import PENETRATION_TOL
+        from underact.bodies import TOUCHING_MODES
 
-        touching = self.meta.get("bodies", "ignore") in ("contact", "friction")
+        touching = self.meta.get("bodies", "ignore") in TOUCHING_MODES
         return -PENETRATION_TOL if touching else 0.0
 
     def summary(self) -> dict[str, Any]:
