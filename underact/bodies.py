@@ -1291,14 +1291,8 @@ class BodyContacts:
             for a in anchors
             for model in a.models()
         ]
-        h = np.empty(len(rows))
-        jac = np.empty((len(rows), self.G.shape[1]))
-        for r, pg in enumerate(rows):
-            x, jx = _items(state, pg)
-            value, grad, _ = gap_function(pg.model, x)
-            h[r] = value
-            jac[r] = sum(gk @ jk for gk, jk in zip(grad, jx, strict=True))
-        return h, jac, [(pg, state) for pg in rows]
+        h, jac, _ = _evaluate_rows(state, [rows], 1)
+        return h[0], jac[0], [(pg, state) for pg in rows]
 
     @staticmethod
     def independent_tangents(
@@ -1524,13 +1518,6 @@ def _row_basis(rows: FloatArray) -> FloatArray:
     _, sv, vt = np.linalg.svd(rows, full_matrices=False)
     rank = int(np.sum(sv > 1e-10 * sv[0])) if sv[0] > 0.0 else 0
     return np.asarray(vt[:rank])
-
-
-def _items(state: KinematicState, pg: PairGeometry) -> tuple[list[FloatArray], list[FloatArray]]:
-    """World values and Jacobians ``(3, nv)`` of the gap model's items at one configuration
-    (:func:`_case_items` of one entry)."""
-    _, _, x, jx, _ = _case_items(state, [[pg]], [(0, 0)], 1)
-    return [v[0] for v in x], [j[0] for j in jx]
 
 
 def gap_hessian(state: KinematicState, pg: PairGeometry) -> FloatArray:
