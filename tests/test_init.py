@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 from lxml import etree
 
+from underact.api import load_hand
 from underact.cli.main import main
 from underact.description import load_hand as load_description
 from underact.errors import InvalidArgumentError
+from underact.grasp import Grasp
 from underact.hands import bundled_hands, example_robot_data_urdfs
 from underact.init import _pad_from_primitive, _Primitive, init_sidecar
 from underact.objects import parse_object
@@ -271,3 +273,22 @@ def test_allegro_thumb_and_index(tmp_path: Path, capsys: pytest.CaptureFixture[s
         "sphere:diameter=60mm",
     )
     assert code == 0, err
+
+
+@pytest.mark.parametrize("bodies", ["contact", "friction"])
+def test_a_tiny_object_in_the_first_hand_is_met_by_the_fingers_first(
+    bodies: str, tmp_path: Path
+) -> None:
+    """docs/first-hand.md's hand (with its fingertip boxes) closing on a 1 µm object: the
+    fingers meet before the pads reach it, and the error says so, with friction too (where the
+    closing stops on the fingertip contact it holds, a few µm off zero at the failed solve's
+    last iterate), not an ``object_xyz`` to move the object to."""
+    from underact.errors import GraspError
+    from underact.grasping import initial_grasp
+
+    sidecar = tmp_path / "first_hand.underact.xml"
+    sidecar.write_bytes(init_sidecar(BLANK, parse_object("cylinder:diameter=20mm")).xml)
+    hand = load_hand(BLANK, annotations=sidecar)
+    grasp = Grasp(hand, parse_object("cylinder:diameter=0.001mm"), bodies=bodies)
+    with pytest.raises(GraspError, match=r"the fingers meet at .* before touching the object"):
+        initial_grasp(grasp)

@@ -210,7 +210,10 @@ def close_on_object(
             gaps = _gaps(grasp, eq.q)
     except EquilibriumNotFound as failed:  # the free hand cannot close that far
         raise _not_reaching(
-            grasp, failed.result.q, "the free hand has no equilibrium as its tendons close"
+            grasp,
+            failed.result.q,
+            "the free hand has no equilibrium as its tendons close",
+            failed.result.problem,
         ) from None
     raise _not_reaching(
         grasp,
@@ -272,15 +275,28 @@ def closing_directions(
     return out
 
 
-def _not_reaching(grasp: Grasp, q: FloatArray, detail: str) -> GraspError:
-    """The error of pads that cannot be brought onto the object, with its physical cause: an
-    object larger than the hand's opening or smaller than its closed gap, else the pads off
-    the object with an ``object_xyz`` that fits them (:mod:`underact.analysis.diagnosis`)."""
+def _not_reaching(
+    grasp: Grasp, q: FloatArray, detail: str, problem: EquilibriumProblem | None = None
+) -> GraspError:
+    """The error of pads that cannot be brought onto the object, with its physical cause: the
+    fingers meeting first (``problem``: the free hand's failed problem, whose body contacts
+    held touch), an object larger than the hand's opening or smaller than its closed gap,
+    else the pads off the object with an ``object_xyz`` that fits them
+    (:mod:`underact.analysis.diagnosis`)."""
     from underact.analysis.diagnosis import object_size_causes, pad_gaps
 
-    met = fingers_meet(grasp, q)
+    met = fingers_meet(grasp, q, () if problem is None else problem.bodies)
     if met is not None:
-        return GraspError(f"the pads do not reach the {grasp.obj.spec()} object: {met}")
+        locked = problem is not None and any(a.locks for a in problem.anchors)
+        return GraspError(
+            f"the pads do not reach the {grasp.obj.spec()} object: {met}"
+            + (
+                " (with friction they stick there and lock the tendons; --bodies contact "
+                "lets them slide)"
+                if locked
+                else ""
+            )
+        )
     causes = [c.message() for c in object_size_causes(grasp, q)]
     if not causes:
         causes = [c.message() for c in pad_gaps(grasp, q)]
@@ -290,10 +306,11 @@ def _not_reaching(grasp: Grasp, q: FloatArray, detail: str) -> GraspError:
     )
 
 
-def fingers_meet(grasp: Grasp, q: FloatArray) -> str | None:
+def fingers_meet(grasp: Grasp, q: FloatArray, held: Sequence[int] = ()) -> str | None:
     """``"the fingers meet at … before touching the object"`` when two hand bodies touch (or
-    interpenetrate) at the free hand's configuration ``q`` while the pads are still off the
-    object; ``None`` otherwise (or with ``bodies="ignore"``)."""
+    interpenetrate) at the free hand's configuration ``q``, or are held in contact there
+    (``held``: pairs of a solve), while the pads are still off the object; ``None`` otherwise
+    (or with ``bodies="ignore"``)."""
     from underact.bodies import START_GAP
 
     bodies = grasp.bodies
@@ -301,7 +318,7 @@ def fingers_meet(grasp: Grasp, q: FloatArray) -> str | None:
         return None
     d = bodies.distances(grasp.to_pinocchio(q))
     hand = ~bodies.object_mask
-    touching = np.flatnonzero(hand & (d.gap <= START_GAP))
+    touching = np.flatnonzero(hand & ((d.gap <= START_GAP) | np.isin(np.arange(hand.size), held)))
     if touching.size == 0:
         return None
     k = int(touching[np.argmin(d.gap[touching])])
