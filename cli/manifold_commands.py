@@ -123,8 +123,10 @@ def map(args: argparse.Namespace) -> int:
 
         plot_map(reachable, args.plot)
     summary = reachable.summary()
+    coverage = grasp.hand.body_coverage
     if args.json:
         summary.update({"hand": grasp.hand.description.name, "out": args.out, "plot": args.plot})
+        summary["unchecked_bodies"] = list(coverage.unchecked)
         print_json(summary)
         return 0
     out = console()
@@ -148,10 +150,23 @@ def map(args: argparse.Namespace) -> int:
         )
     if n["rejected"]:
         out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
-    if summary["bodies"] in TOUCHING_MODES:
+    if summary["bodies"] in TOUCHING_MODES and not coverage.any_checked:
+        out.print(
+            "[yellow]body contacts not checked:[/yellow] the hand has no box, cylinder, sphere "
+            "or capsule collision geometry, so its stable grasps are the pads' only (fingers may "
+            "pass through each other); add a <collision> to each link (docs/hand-format.md)"
+        )
+    elif summary["bodies"] in TOUCHING_MODES:
         out.print(
             f"body contacts: {n['with_body_contacts']} of the stable grasps hold one or more "
             "(a finger on a finger, the palm or the object off its pads)"
+            + (
+                "; not checked for "
+                + ", ".join(literal(name) for name in coverage.unchecked)
+                + " (no box, cylinder, sphere or capsule collision geometry)"
+                if coverage.unchecked
+                else ""
+            )
         )
     elif n["fingers_interpenetrating"]:
         out.print(

@@ -176,7 +176,8 @@ def _print_stability(out: Any, d: dict[str, Any]) -> None:
 
     L = d["units"]["length"]
     st = d["stability"]
-    table = Table(title=f"Stability: {'STABLE' if st['stable'] else 'NOT stable'}")
+    caveat = _unchecked_caveat(d.get("bodies")) if st["stable"] else ""
+    table = Table(title=f"Stability: {'STABLE' if st['stable'] else 'NOT stable'}{caveat}")
     for col in ("condition", "holds", "margin", "detail"):
         table.add_column(col)
     for c in st["conditions"]:
@@ -201,6 +202,22 @@ def _print_stability(out: Any, d: dict[str, Any]) -> None:
     _print_bodies(out, d)
 
 
+def _unchecked_caveat(b: dict[str, Any] | None) -> str:
+    """What a STABLE verdict has not checked: bodies without collision geometry."""
+    if b is None:
+        return ""
+    if b["mode"] == "ignore":
+        return " (pads only: body contacts ignored, --bodies ignore)"
+    if not b["collision_geometry"]:
+        return (
+            " (pads only: the hand has no collision geometry, bodies passing through each "
+            "other not checked)"
+        )
+    if b["unchecked"]:
+        return f" (not checked for collisions: {', '.join(literal(n) for n in b['unchecked'])})"
+    return ""
+
+
 def _print_bodies(out: Any, d: dict[str, Any]) -> None:
     """The body contacts: each active one (pair, gap, force) and the smallest clearance."""
     b = d.get("bodies")
@@ -209,8 +226,21 @@ def _print_bodies(out: Any, d: dict[str, Any]) -> None:
     if b["mode"] == "ignore":
         out.print("Body contacts: ignored (--bodies ignore): only the pads touch")
         return
+    if not b["collision_geometry"]:
+        out.print(
+            "Body contacts: not checked — the hand has no box, cylinder, sphere or capsule "
+            "collision geometry, so nothing keeps its fingers from passing through each other, "
+            "the palm or the object; add a <collision> to each link (docs/hand-format.md)"
+        )
+        return
+    if b["unchecked"]:
+        out.print(
+            "Body contacts: not checked for "
+            + ", ".join(literal(name) for name in b["unchecked"])
+            + " (no box, cylinder, sphere or capsule collision geometry)"
+        )
     if b["clearance"] is None:
-        out.print("Body contacts: none (the hand has no collision geometry)")
+        out.print("Body contacts: none (no two bodies that can touch have collision geometry)")
         return
     L, F = d["units"]["length"], d["units"]["force"]
     held = "; ".join(

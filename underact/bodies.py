@@ -237,6 +237,90 @@ def _bounding_radius(shape: Any) -> float:
     return float("inf")  # (meshes take no part in body contacts)
 
 
+def rigid_bodies(description: Any) -> dict[str, str]:
+    """Each link of a hand description mapped to the rigid body it is part of: links joined by
+    fixed joints are one body, named by its link nearest the root of the kinematic tree."""
+    body = {link: link for link in description.links}
+
+    def root(link: str) -> str:
+        while body[link] != link:
+            link = body[link]
+        return link
+
+    for joint in description.joints:
+        if joint.type == "fixed" and joint.parent in body and joint.child in body:
+            body[root(joint.child)] = root(joint.parent)
+    return {link: root(link) for link in body}
+
+
+def _is_body_shape(shape: Any) -> bool:
+    """Whether collision geometry takes part in body contacts (box, cylinder, sphere, capsule)."""
+    import coal
+
+    return isinstance(shape, (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule))
+
+
+@dataclass(frozen=True)
+class BodyCoverage:
+    """Which bodies of a hand body contacts keep apart (:func:`body_coverage`).
+
+    Attributes:
+        material: The hand's material rigid bodies, each named by a link.
+        unchecked: Those without box, cylinder, sphere or capsule collision geometry: nothing
+            stops them passing through the other bodies or the object.
+    """
+
+    material: tuple[str, ...]
+    unchecked: tuple[str, ...]
+
+    @property
+    def any_checked(self) -> bool:
+        """Whether any body has collision geometry that body contacts use."""
+        return len(self.unchecked) < len(self.material)
+
+
+def body_coverage(hand: Any) -> BodyCoverage:
+    """The rigid bodies of ``hand`` (a :class:`~underact.model.HandModel`) and those body
+    contacts cannot keep apart, because none of their collision geometry is a box, cylinder,
+    sphere or capsule.
+
+    A rigid body (:func:`rigid_bodies`) counts when it is material: it carries geometry
+    (visual, or collision meshes), or it is the palm or on the chain of links from the palm to
+    a pad (a finger's links carry its load whether drawn or not). A link with no geometry off
+    those chains (a frame, a body between two joints of a wrist) does not. Each is named by its
+    first link that carries geometry (else its link nearest the palm).
+    """
+    desc = hand.description
+    body = rigid_bodies(desc)
+    model = hand.pin_model
+
+    def shapes(kind: str) -> list[tuple[str, Any]]:
+        try:
+            geometry = hand.geometry_model(kind)
+        except ModelError:
+            return []
+        return [(model.frames[o.parentFrame].name, o.geometry) for o in geometry.geometryObjects]
+
+    collision, visual = shapes("collision"), shapes("visual")
+    checked = {body[link] for link, shape in collision if link in body and _is_body_shape(shape)}
+    drawn_links = [link for link, _ in collision + visual if link in body]
+    parent = {j.child: j.parent for j in desc.joints if j.child in body and j.parent in body}
+    material = {body[link] for link in drawn_links}
+    for pad in desc.pads:
+        link = pad.link
+        while link in body:
+            material.add(body[link])
+            link = parent.get(link, "")
+    material |= {body[link] for link in body if link not in parent}  # the palm
+    name: dict[str, str] = {}
+    for link in drawn_links + list(body):
+        name.setdefault(body[link], link)
+    bodies = [b for b in dict.fromkeys(body.values()) if b in material]
+    return BodyCoverage(
+        tuple(name[b] for b in bodies), tuple(name[b] for b in bodies if b not in checked)
+    )
+
+
 def _frame_placement(model: pin.Model, geom: Any) -> pin.SE3:
     """The geometry's placement in its parent frame."""
     return model.frames[geom.parentFrame].placement.inverse() * geom.placement
@@ -830,16 +914,11 @@ class BodyContacts:
         frame_names = [model.frames[o.parentFrame].name for o in objects]
         link_of = frame_names
         # rigid bodies: links joined by fixed joints; neighbours: one movable joint apart
-        body = {link: link for link in desc.links}
+        body = rigid_bodies(desc)
 
         def root(link: str) -> str:
-            while body[link] != link:
-                link = body[link]
-            return link
+            return body[link]
 
-        for joint in desc.joints:
-            if joint.type == "fixed" and joint.parent in body and joint.child in body:
-                body[root(joint.child)] = root(joint.parent)
         neighbours = {
             frozenset((root(j.parent), root(j.child)))
             for j in desc.joints
@@ -847,8 +926,7 @@ class BodyContacts:
         }
         # read what is needed before the object is added (which moves the objects)
         names = [o.name for o in objects]
-        primitive = (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule)
-        usable = [isinstance(o.geometry, primitive) for o in objects]
+        usable = [_is_body_shape(o.geometry) for o in objects]
         kinds = [type(o.geometry).__name__ for o in objects]
         for i in np.flatnonzero(~np.array(usable)).tolist():
             excluded.append(

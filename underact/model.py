@@ -13,7 +13,7 @@ a free-flyer (position and unit quaternion, tangent ``(v, ω)`` in the object's 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -23,6 +23,9 @@ from underact import registry
 from underact._native import captured_stderr
 from underact.description.types import HandDescription, JointAnnotation, UrdfJoint
 from underact.errors import ModelError, UnknownNameError
+
+if TYPE_CHECKING:
+    from underact.bodies import BodyCoverage
 
 FloatArray = NDArray[np.float64]
 
@@ -206,6 +209,17 @@ class HandModel:
             + (f" ({detail})" if detail else "")
             + f" (searched package folders: {', '.join(dirs)})"
         )
+
+    @property
+    def body_coverage(self) -> BodyCoverage:
+        """The hand's bodies and those body contacts cannot keep apart (no box, cylinder,
+        sphere or capsule collision geometry: :func:`underact.bodies.body_coverage`), built on
+        first use."""
+        if not hasattr(self, "_body_coverage"):
+            from underact.bodies import body_coverage
+
+            self._body_coverage = body_coverage(self)
+        return self._body_coverage
 
     def finger_clearance(self, q_pin: FloatArray) -> tuple[float, str] | None:
         """Smallest distance [m] between collision geometry on different fingers, and the pair.

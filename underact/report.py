@@ -433,9 +433,18 @@ def _load(
 
 def _bodies_dict(g: Grasp, eq: Equilibrium, conv: Any) -> dict[str, Any]:
     """The body contacts of the report: the mode, each active contact (pair, gap, force) and
-    the smallest clearance of every body pair (docs/derivations.md, "Body contacts")."""
+    the smallest clearance of every body pair (docs/derivations.md, "Body contacts"), and the
+    bodies it cannot keep apart for want of collision geometry (``unchecked``; every body of
+    the hand when ``collision_geometry`` is false)."""
     bodies = g.bodies
-    out: dict[str, Any] = {"mode": g.body_mode, "contacts": [], "clearance": None}
+    coverage = g.hand.body_coverage
+    out: dict[str, Any] = {
+        "mode": g.body_mode,
+        "contacts": [],
+        "clearance": None,
+        "unchecked": list(coverage.unchecked),
+        "collision_geometry": coverage.any_checked,
+    }
     if bodies is None:
         return out
     gaps = bodies.gaps(g.to_pinocchio(eq.q))
