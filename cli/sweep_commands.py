@@ -120,11 +120,25 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.plot:
         plot_sweep(result, args.plot, metric=args.plot_metric or "workspace_area", axes=axes)
     summary = result.summary()
+    # the base hand's bodies without collision geometry (a variation changes sizes, not which
+    # links carry geometry): their collisions are not checked in any design
+    unchecked = list(hand.body_coverage.unchecked) if args.bodies != "ignore" else []
     if args.json:
-        summary.update({"out": args.out, "plot": args.plot})
+        summary.update({"out": args.out, "plot": args.plot, "unchecked_bodies": unchecked})
         print_json(_json_safe(summary))
         return 0
     _print_summary(result, summary, args)
+    if unchecked:
+        console().print(
+            "[yellow]not checked for collisions:[/yellow] "
+            + (
+                "the hand has no box, cylinder, sphere or capsule collision geometry, so "
+                "'physically possible' counts only the pads"
+                if not hand.body_coverage.any_checked
+                else ", ".join(literal(name) for name in unchecked)
+                + " (no box, cylinder, sphere or capsule collision geometry)"
+            )
+        )
     return 0
 
 

@@ -127,3 +127,22 @@ def test_ignore_says_pads_only(capsys: pytest.CaptureFixture[str]) -> None:
     assert code == 0, err
     title = next(line for line in out.splitlines() if "Stability:" in line)
     assert title.strip() == "Stability: STABLE"
+
+
+def test_a_sweep_says_its_hand_is_unchecked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("distributed")
+    argv = [
+        "sweep", str(FIRST_HAND), "--object", "cylinder:diameter=20mm",
+        "--vary", "squeeze=0.5mm:0.5mm:1", "--map-step", "1mm", "--alpha-range", "-1mm,1mm",
+        "--workers", "1", "--out", str(tmp_path / "s.csv"),
+    ]  # fmt: skip
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "not checked for collisions: the hand has no box, cylinder, sphere or capsule" in out
+    code = main([*argv, "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert json.loads(out)["unchecked_bodies"] == list(FIRST_LINKS)

@@ -725,8 +725,9 @@ def map_metrics(reachable: Any) -> dict[str, Any]:
     """The map's row metrics: node counts, workspace areas [m²], extents, friction range.
 
     Physically possible nodes are stable nodes whose fingers do not interpenetrate
-    (``clearance ≥ 0``, or no collision geometry); ``workspace_area_possible`` is the area of
-    their mesh alone.
+    (``clearance ≥ 0``; without collision geometry nothing is checked, and every stable node
+    counts: :attr:`~underact.model.HandModel.body_coverage` says which bodies are unchecked);
+    ``workspace_area_possible`` is the area of their mesh alone.
     """
     from dataclasses import replace
 
