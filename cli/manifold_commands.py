@@ -152,9 +152,10 @@ def map(args: argparse.Namespace) -> int:
         out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
     if summary["bodies"] in TOUCHING_MODES and not coverage.any_checked:
         out.print(
-            "[yellow]body contacts not checked:[/yellow] the hand has no box, cylinder, sphere "
-            "or capsule collision geometry, so its stable grasps are the pads' only (fingers may "
-            "pass through each other); add a <collision> to each link (docs/hand-format.md)"
+            "[yellow]body contacts not checked:[/yellow] the hand has no collision geometry "
+            "(box, cylinder, sphere, capsule or mesh), so its stable grasps are the pads' only "
+            "(fingers may pass through each other); add a <collision> to each link "
+            "(docs/hand-format.md)"
         )
     elif summary["bodies"] in TOUCHING_MODES:
         out.print(
@@ -163,7 +164,7 @@ def map(args: argparse.Namespace) -> int:
             + (
                 "; not checked for "
                 + ", ".join(literal(name) for name in coverage.unchecked)
-                + " (no box, cylinder, sphere or capsule collision geometry)"
+                + " (no collision geometry)"
                 if coverage.unchecked
                 else ""
             )

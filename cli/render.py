@@ -228,16 +228,16 @@ def _print_bodies(out: Any, d: dict[str, Any]) -> None:
         return
     if not b["collision_geometry"]:
         out.print(
-            "Body contacts: not checked — the hand has no box, cylinder, sphere or capsule "
-            "collision geometry, so nothing keeps its fingers from passing through each other, "
-            "the palm or the object; add a <collision> to each link (docs/hand-format.md)"
+            "Body contacts: not checked — the hand has no collision geometry (box, cylinder, "
+            "sphere, capsule or mesh), so nothing keeps its fingers from passing through each "
+            "other, the palm or the object; add a <collision> to each link (docs/hand-format.md)"
         )
         return
     if b["unchecked"]:
         out.print(
             "Body contacts: not checked for "
             + ", ".join(literal(name) for name in b["unchecked"])
-            + " (no box, cylinder, sphere or capsule collision geometry)"
+            + " (no collision geometry)"
         )
     if b["clearance"] is None:
         out.print("Body contacts: none (no two bodies that can touch have collision geometry)")

@@ -132,11 +132,9 @@ def _sweep(args: argparse.Namespace) -> int:
         console().print(
             "[yellow]not checked for collisions:[/yellow] "
             + (
-                "the hand has no box, cylinder, sphere or capsule collision geometry, so "
-                "'physically possible' counts only the pads"
+                "the hand has no collision geometry, so 'physically possible' counts only the pads"
                 if not hand.body_coverage.any_checked
-                else ", ".join(literal(name) for name in unchecked)
-                + " (no box, cylinder, sphere or capsule collision geometry)"
+                else ", ".join(literal(name) for name in unchecked) + " (no collision geometry)"
             )
         )
     return 0

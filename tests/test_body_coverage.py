@@ -141,7 +141,7 @@ def test_a_sweep_says_its_hand_is_unchecked(
     code = main(argv)
     out, err = capsys.readouterr()
     assert code == 0, err
-    assert "not checked for collisions: the hand has no box, cylinder, sphere or capsule" in out
+    assert "not checked for collisions: the hand has no collision geometry" in out
     code = main([*argv, "--json"])
     out, err = capsys.readouterr()
     assert code == 0, err

@@ -80,6 +80,10 @@ _NORMAL_TOL = 1e-6
 #: along the rim's radius is above this (else the rim lies about flat on what it touches, every
 #: rim point about equally close, and it is taken as a vertex at the witness).
 _RIM_TOL = 1e-3
+#: Two faces of a mesh's hull are one face (a flat face triangulated) when their unit normals
+#: differ by less than this (``1 − n₁·n₂``; the coplanar triangles of float32 STL boxes and
+#: prisms differ by at most 1.1·10⁻¹⁶, the nearest distinct faces of a 16-sided prism by 0.076).
+_COPLANAR_TOL = 1e-9
 #: Newton steps on the rim's angle at most, and the largest step [rad].
 _RIM_STEPS = 30
 _RIM_MAX_STEP = 0.5
@@ -234,7 +238,9 @@ def _bounding_radius(shape: Any) -> float:
         return float(shape.radius + shape.halfLength)
     if isinstance(shape, coal.Sphere):
         return float(shape.radius)
-    return float("inf")  # (meshes take no part in body contacts)
+    if isinstance(shape, coal.ConvexBase):  # a mesh's convex hull
+        return float(np.linalg.norm(np.asarray(shape.points()), axis=1).max())
+    return float("inf")
 
 
 def rigid_bodies(description: Any) -> dict[str, str]:
@@ -254,10 +260,33 @@ def rigid_bodies(description: Any) -> dict[str, str]:
 
 
 def _is_body_shape(shape: Any) -> bool:
-    """Whether collision geometry takes part in body contacts (box, cylinder, sphere, capsule)."""
+    """Whether collision geometry takes part in body contacts: a box, cylinder, sphere or
+    capsule, or a mesh (by its convex hull, :func:`_convex_hull`)."""
     import coal
 
-    return isinstance(shape, (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule))
+    return isinstance(
+        shape,
+        (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule, coal.ConvexBase, coal.BVHModelBase),
+    )
+
+
+def _convex_hull(shape: Any) -> Any:
+    """A mesh's convex hull (hpp-fcl's, by qhull), which body contacts take for the mesh; any
+    other shape as it is. ``None`` for a mesh without one (flat, or fewer than four points)."""
+    import coal
+
+    if not isinstance(shape, coal.BVHModelBase):
+        return shape
+    if shape.num_vertices < 4:
+        return None
+    try:
+        shape.buildConvexHull(False, "Qt")
+    except (RuntimeError, ValueError):
+        return None
+    hull = shape.convex
+    if hull is None or hull.num_normals_and_offsets < 4:
+        return None
+    return hull
 
 
 @dataclass(frozen=True)
@@ -266,7 +295,7 @@ class BodyCoverage:
 
     Attributes:
         material: The hand's material rigid bodies, each named by a link.
-        unchecked: Those without box, cylinder, sphere or capsule collision geometry: nothing
+        unchecked: Those without collision geometry: nothing
             stops them passing through the other bodies or the object.
     """
 
@@ -282,10 +311,10 @@ class BodyCoverage:
 def body_coverage(hand: Any) -> BodyCoverage:
     """The rigid bodies of ``hand`` (a :class:`~underact.model.HandModel`) and those body
     contacts cannot keep apart, because none of their collision geometry is a box, cylinder,
-    sphere or capsule.
+    sphere, capsule or a mesh with a convex hull.
 
     A rigid body (:func:`rigid_bodies`) counts when it is material: it carries geometry
-    (visual, or collision meshes), or it is the palm or on the chain of links from the palm to
+    (visual or collision), or it is the palm or on the chain of links from the palm to
     a pad (a finger's links carry its load whether drawn or not). A link with no geometry off
     those chains (a frame, a body between two joints of a wrist) does not. Each is named by its
     first link that carries geometry (else its link nearest the palm).
@@ -345,6 +374,8 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
     p = np.asarray(local, dtype=float)
     n = np.asarray(normal, dtype=float)
     zero = np.zeros(3)
+    if isinstance(shape, coal.ConvexBase):
+        return _polytope_feature(shape, p, n)
     if isinstance(shape, coal.Box):
         half = np.asarray(shape.halfSide, dtype=float)
         sign = np.where(p >= 0.0, 1.0, -1.0)
@@ -393,6 +424,37 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
                 e2=np.array([0.0, 1.0, 0.0]),
                 angle=float(np.arctan2(p[1], p[0])),
             )
+    return Feature("point", p, zero, 0.0)
+
+
+def _polytope_feature(shape: Any, p: FloatArray, n: FloatArray) -> Feature:
+    """The vertex, edge or face of a convex polytope (a mesh's hull: its face planes
+    ``nᵢ·x + oᵢ = 0``, outward ``nᵢ``, coplanar triangles one face) at the witness ``p`` where
+    the outward normal is ``n``, by the box's rule: the faces ``p`` lies on (within
+    :data:`FEATURE_TOL`) that ``n`` has a component along; three or more meet at a vertex,
+    two at an edge (the line where their planes meet), one is a face. The edge's point and the
+    face's point are ``p`` projected onto them, the vertex the hull's point nearest ``p``."""
+    normals = np.asarray(shape.normals(), dtype=float)
+    offsets = np.asarray(shape.offsets(), dtype=float)
+    on = (np.abs(normals @ p + offsets) <= FEATURE_TOL) & (normals @ n > _NORMAL_TOL)
+    planes: list[int] = []
+    for i in np.flatnonzero(on).tolist():  # a face triangulated: one plane
+        if all(float(normals[i] @ normals[j]) < 1.0 - _COPLANAR_TOL for j in planes):
+            planes.append(i)
+    zero = np.zeros(3)
+    if len(planes) >= 3:
+        points = np.asarray(shape.points(), dtype=float)
+        vertex = points[int(np.argmin(np.einsum("ij,ij->i", points - p, points - p)))]
+        return Feature("point", vertex.copy(), zero, 0.0)
+    if len(planes) == 2:
+        rows = normals[planes]
+        # the point of both planes nearest p: p − Aᵀ(AAᵀ)⁻¹(Ap + o)
+        origin = p - rows.T @ np.linalg.solve(rows @ rows.T, rows @ p + offsets[planes])
+        direction = _cross(rows[0], rows[1])
+        return Feature("line", origin, direction / np.linalg.norm(direction), 0.0)
+    if len(planes) == 1:
+        face = normals[planes[0]]
+        return Feature("plane", p - (face @ p + offsets[planes[0]]) * face, face.copy(), 0.0)
     return Feature("point", p, zero, 0.0)
 
 
@@ -926,15 +988,25 @@ class BodyContacts:
         }
         # read what is needed before the object is added (which moves the objects)
         names = [o.name for o in objects]
-        usable = [_is_body_shape(o.geometry) for o in objects]
         kinds = [type(o.geometry).__name__ for o in objects]
+        meshes = [isinstance(o.geometry, coal.BVHModelBase) for o in objects]
+        for o in objects:  # a mesh by its convex hull
+            hull = _convex_hull(o.geometry)
+            if hull is not None:
+                o.geometry = hull
+        usable = [
+            _is_body_shape(o.geometry) and not isinstance(o.geometry, coal.BVHModelBase)
+            for o in objects
+        ]
         for i in np.flatnonzero(~np.array(usable)).tolist():
             excluded.append(
                 ExcludedPair(
                     names[i],
                     "any",
-                    f"{kinds[i]} geometry: body contacts take box, "
-                    "cylinder, sphere and capsule collision geometry",
+                    "a mesh with no convex hull (flat, or fewer than four points)"
+                    if meshes[i]
+                    else f"{kinds[i]} geometry: body contacts take box, cylinder, sphere, "
+                    "capsule and mesh collision geometry",
                 )
             )
         shape = (

@@ -212,8 +212,8 @@ class HandModel:
 
     @property
     def body_coverage(self) -> BodyCoverage:
-        """The hand's bodies and those body contacts cannot keep apart (no box, cylinder,
-        sphere or capsule collision geometry: :func:`underact.bodies.body_coverage`), built on
+        """The hand's bodies and those body contacts cannot keep apart (no collision
+        geometry they take: :func:`underact.bodies.body_coverage`), built on
         first use."""
         if not hasattr(self, "_body_coverage"):
             from underact.bodies import body_coverage
