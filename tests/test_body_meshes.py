@@ -17,6 +17,7 @@ import test_body_mechanics as mechanics
 from test_body_mechanics import OPEN, PRESSED, _finger_urdf, _pressed_finger
 
 import underact
+import underact.bodies as bodies_module
 from underact.bodies import _convex_hull, feature_of
 from underact.grasping import free_hand_equilibrium
 
@@ -202,3 +203,16 @@ def test_a_flat_mesh_is_left_out_with_its_reason(tmp_path: Path) -> None:
     assert reasons == {
         "distal_link_0": "a mesh with no convex hull (flat, or fewer than four points)"
     }
+
+
+def test_a_mesh_too_large_for_its_hull_is_left_out_with_its_reason(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A mesh file must not cost more than a bounded hull (qhull's time and memory grow with
+    the points on the hull): over :data:`MAX_HULL_VERTICES` it is left out, said so."""
+    monkeypatch.setattr(bodies_module, "MAX_HULL_VERTICES", 10)
+    grasp, _ = _finger_with_meshes(tmp_path, 8)  # the palm box: 8 vertices; the prism: 18
+    reasons = {e.a: e.reason for e in grasp.bodies.excluded if e.b == "any"}
+    assert list(reasons) == ["distal_link_0"]
+    assert reasons["distal_link_0"].startswith("a mesh of 18 vertices: body contacts take")
+    assert grasp.hand.body_coverage.unchecked == ("distal_link",)

@@ -80,6 +80,9 @@ _NORMAL_TOL = 1e-6
 #: along the rim's radius is above this (else the rim lies about flat on what it touches, every
 #: rim point about equally close, and it is taken as a vertex at the witness).
 _RIM_TOL = 1e-3
+#: A mesh with more vertices is left out of body contacts: qhull's hull of 10⁵ points all on
+#: it takes 1.4 s, of 10⁶ 19 s and 1.2 GB (measured), which a mesh file must not cost.
+MAX_HULL_VERTICES = 100_000
 #: Two faces of a mesh's hull are one face (a flat face triangulated) when their unit normals
 #: differ by less than this (``1 − n₁·n₂``; the coplanar triangles of float32 STL boxes and
 #: prisms differ by at most 1.1·10⁻¹⁶, the nearest distinct faces of a 16-sided prism by 0.076).
@@ -261,23 +264,23 @@ def rigid_bodies(description: Any) -> dict[str, str]:
 
 def _is_body_shape(shape: Any) -> bool:
     """Whether collision geometry takes part in body contacts: a box, cylinder, sphere or
-    capsule, or a mesh (by its convex hull, :func:`_convex_hull`)."""
+    capsule, or a mesh that has a convex hull (:func:`_convex_hull`)."""
     import coal
 
-    return isinstance(
-        shape,
-        (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule, coal.ConvexBase, coal.BVHModelBase),
-    )
+    if isinstance(shape, coal.BVHModelBase):
+        return _convex_hull(shape) is not None
+    return isinstance(shape, (coal.Box, coal.Sphere, coal.Cylinder, coal.Capsule, coal.ConvexBase))
 
 
 def _convex_hull(shape: Any) -> Any:
     """A mesh's convex hull (hpp-fcl's, by qhull), which body contacts take for the mesh; any
-    other shape as it is. ``None`` for a mesh without one (flat, or fewer than four points)."""
+    other shape as it is. ``None`` for a mesh without one (flat, or fewer than four points) or
+    with more than :data:`MAX_HULL_VERTICES` vertices."""
     import coal
 
     if not isinstance(shape, coal.BVHModelBase):
         return shape
-    if shape.num_vertices < 4:
+    if not 4 <= shape.num_vertices <= MAX_HULL_VERTICES:
         return None
     try:
         shape.buildConvexHull(False, "Qt")
@@ -425,6 +428,16 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
                 angle=float(np.arctan2(p[1], p[0])),
             )
     return Feature("point", p, zero, 0.0)
+
+
+def _no_hull_reason(mesh: Any) -> str:
+    """Why a mesh has no hull in body contacts (:func:`_convex_hull`)."""
+    if mesh.num_vertices > MAX_HULL_VERTICES:
+        return (
+            f"a mesh of {mesh.num_vertices} vertices: body contacts take meshes of at most "
+            f"{MAX_HULL_VERTICES} (simplify it, or draw the link with primitives)"
+        )
+    return "a mesh with no convex hull (flat, or fewer than four points)"
 
 
 def _polytope_feature(shape: Any, p: FloatArray, n: FloatArray) -> Feature:
@@ -994,8 +1007,8 @@ class BodyContacts:
             hull = _convex_hull(o.geometry)
             if hull is not None:
                 o.geometry = hull
-        usable = [
-            _is_body_shape(o.geometry) and not isinstance(o.geometry, coal.BVHModelBase)
+        usable = [  # (a mesh left a mesh has no hull)
+            not isinstance(o.geometry, coal.BVHModelBase) and _is_body_shape(o.geometry)
             for o in objects
         ]
         for i in np.flatnonzero(~np.array(usable)).tolist():
@@ -1003,7 +1016,7 @@ class BodyContacts:
                 ExcludedPair(
                     names[i],
                     "any",
-                    "a mesh with no convex hull (flat, or fewer than four points)"
+                    _no_hull_reason(objects[i].geometry)
                     if meshes[i]
                     else f"{kinds[i]} geometry: body contacts take box, cylinder, sphere, "
                     "capsule and mesh collision geometry",
