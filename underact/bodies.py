@@ -1196,11 +1196,14 @@ class BodyContacts:
         state: KinematicState,
         held: Sequence[Sequence[int]],
         geometry: list[list[PairGeometry]] | None = None,
+        *,
+        pad_to: int | None = None,
     ) -> FloatArray:
         """The gaps ``(…, k)`` of :meth:`batch_rows` without their Jacobians (the line
-        search's), ``geometry`` from :meth:`batch_geometry` where known."""
+        search's), ``geometry`` from :meth:`batch_geometry` where known; ``pad_to`` as
+        there."""
         geoms = self.batch_geometry(state, held) if geometry is None else geometry
-        g = _evaluate_rows(self._kinematics(state, geoms), geoms, 0)[0]
+        g = _evaluate_rows(self._kinematics(state, geoms), geoms, 0, pad_to)[0]
         return g if state.shape else g[0]
 
     def batch_rows(
@@ -1208,16 +1211,23 @@ class BodyContacts:
         state: KinematicState,
         held: Sequence[Sequence[int]],
         geometry: list[list[PairGeometry]] | None = None,
+        *,
+        pad_to: int | None = None,
     ) -> BodyRows:
-        """The rows of the pairs ``held[b]`` (k each; one sequence per configuration of
-        ``state``, one for a single state) at each configuration of ``state``, each on the
-        closest pair of its group (:meth:`batch_geometry`, or ``geometry`` where known):
-        the gaps and Jacobians of all rows of each case at once, on the kinematics of
-        ``state`` (a state of its own, of the frames they read, where ``state`` lacks
-        them)."""
+        """The rows of the pairs ``held[b]`` (one sequence per configuration of ``state``,
+        one for a single state) at each configuration of ``state``, each on the closest pair
+        of its group (:meth:`batch_geometry`, or ``geometry`` where known): the gaps and
+        Jacobians of all rows of each case at once, on the kinematics of ``state`` (a state
+        of its own, of the frames they read, where ``state`` lacks them).
+
+        The configurations may hold different numbers of pairs: each gets ``k = pad_to``
+        rows (default: the most any holds), its own first and then *padding rows*, ``g = 0``
+        and ``∂g/∂q = 0`` (a batch of problems holding different numbers of pairs,
+        :func:`~underact.equilibrium.sqp.solve_batches`); :meth:`batch_curvature` reads
+        only each configuration's own rows."""
         geoms = self.batch_geometry(state, held) if geometry is None else geometry
         state = self._kinematics(state, geoms)
-        g, jac, cases = _evaluate_rows(state, geoms, min(state.order, 2))
+        g, jac, cases = _evaluate_rows(state, geoms, min(state.order, 2), pad_to)
         if not state.shape:
             g, jac = g[0], jac[0]
         return BodyRows(g, jac, geoms, state, cases)
@@ -1442,17 +1452,22 @@ def _case_items(
 
 
 def _evaluate_rows(
-    state: KinematicState, geoms: Sequence[Sequence[PairGeometry]], order: int
+    state: KinematicState,
+    geoms: Sequence[Sequence[PairGeometry]],
+    order: int,
+    pad_to: int | None = None,
 ) -> tuple[FloatArray, FloatArray, list[_CaseRows]]:
     """Gaps ``(B, k)``, for ``order ≥ 1`` Jacobians ``(B, k, nv)`` and what the curvature
     needs (``order 2``: the gap function's second derivatives too) of the rows ``geoms[b]``
     at the configurations of ``state`` (one for a single state): ``∂g/∂q = Σ_i ∂φ/∂x_i J_i``,
-    all rows of a case at once."""
-    k = len(geoms[0]) if geoms else 0
-    if any(len(row) != k for row in geoms):
-        raise ValueError("body rows: every configuration of a batch holds as many pairs")
-    gap = np.empty((len(geoms), k))
-    jac = np.empty((len(geoms), k, state.nv) if order else (0,))
+    all rows of a case at once. ``k = pad_to`` (default: the most rows of a configuration);
+    a configuration with fewer rows has zeros after its own."""
+    most = max((len(row) for row in geoms), default=0)
+    k = most if pad_to is None else pad_to
+    if most > k:
+        raise ValueError(f"body rows: a configuration holds {most} pairs, padded to {k}")
+    gap = np.zeros((len(geoms), k))
+    jac = np.zeros((len(geoms), k, state.nv) if order else (0,))
     cases = []
     for case, entries in _by_case(geoms).items():
         models, rows, x, jx, frames = _case_items(state, geoms, entries, order)

@@ -31,6 +31,10 @@ FloatArray = NDArray[np.float64]
 Held = tuple[int, ...] | list[tuple[int, ...]] | None
 #: Anchors of the body contacts with friction held other than a problem's own, likewise.
 Anchors = tuple[BodyAnchor, ...] | list[tuple[BodyAnchor, ...]] | None
+#: The body rows of every row of a batch whose rows hold different numbers of them: ``(gap
+#: rows, tangent rows)``, each row's own first and then padding rows (zero) to these counts
+#: (``None``: the most any row holds).
+Slots = tuple[int, int] | None
 
 
 def _each_row(given: Any, own: tuple[Any, ...], rows: int) -> list[Any]:
@@ -41,9 +45,25 @@ def _each_row(given: Any, own: tuple[Any, ...], rows: int) -> list[Any]:
     return list(given)
 
 
-def _memo_key(held: tuple[int, ...] | list[tuple[int, ...]]) -> tuple[Any, ...]:
-    """The state-memo key of the body rows of ``held``."""
-    return ("underact.bodies", held if isinstance(held, tuple) else tuple(held))
+def _memo_key(held: tuple[int, ...] | list[tuple[int, ...]], width: int) -> tuple[Any, ...]:
+    """The state-memo key of the body rows of ``held``, padded to ``width`` rows."""
+    return ("underact.bodies", held if isinstance(held, tuple) else tuple(held), width)
+
+
+def _tangent_rows(anchors: tuple[BodyAnchor, ...]) -> int:
+    """The tangent rows of ``anchors``."""
+    return sum(len(a.tangents) for a in anchors)
+
+
+def _padded(values: FloatArray, jac: FloatArray, width: int) -> tuple[FloatArray, FloatArray]:
+    """Rows ``values`` ``(r,)`` and ``jac`` ``(r, nv)`` followed by zero rows to ``width``."""
+    extra = width - values.shape[0]
+    if not extra:
+        return values, jac
+    return (
+        np.concatenate([values, np.zeros(extra)]),
+        np.concatenate([jac, np.zeros((extra, jac.shape[-1]))]),
+    )
 
 
 @dataclass(frozen=True)
@@ -161,20 +181,41 @@ class EquilibriumProblem:
         alpha: FloatArray | None = None,
         held: Held = None,
         anchors: Anchors = None,
+        *,
+        slots: Slots = None,
     ) -> tuple[FloatArray, FloatArray]:
         """Residual ``[ω; a − α]`` and its Jacobian ``[Ω; A]`` (``alpha``: other inputs than
         the problem's, e.g. one row per configuration of a batch; ``held``: other body pairs
-        held than :attr:`bodies`, as many, one tuple per row of a batch state; ``anchors``
-        likewise for :attr:`anchors`)."""
+        held than :attr:`bodies`, one tuple per row of a batch state; ``anchors`` likewise
+        for :attr:`anchors`; ``slots``: the body rows' counts, each row's own rows padded to
+        them with zero rows — a batch whose rows hold different numbers of pairs)."""
         return (
-            self.constraint_residual(state, alpha, held, anchors),
-            self.constraint_jacobian(state, held, anchors),
+            self.constraint_residual(state, alpha, held, anchors, slots=slots),
+            self.constraint_jacobian(state, held, anchors, slots=slots),
+        )
+
+    def _slots(self, held: Held, anchors: Anchors, slots: Slots) -> tuple[int, int]:
+        """The gap rows and tangent rows of the body rows: ``slots``, else the most that any
+        row holds (the pairs ``held``, the anchors ``anchors``, or the problem's own)."""
+        if slots is not None:
+            return slots
+        pairs = held if isinstance(held, list) else [self.bodies if held is None else held]
+        each = anchors if isinstance(anchors, list) else [anchors or self.anchors]
+        return (
+            max((len(h) for h in pairs), default=0),
+            max((_tangent_rows(a) for a in each), default=0),
         )
 
     def constraint_jacobian(
-        self, state: KinematicState, held: Held = None, anchors: Anchors = None
+        self,
+        state: KinematicState,
+        held: Held = None,
+        anchors: Anchors = None,
+        *,
+        slots: Slots = None,
     ) -> FloatArray:
-        """``[Ω; A]`` alone (without contacts: the closure rows of ``Ω`` and ``A``)."""
+        """``[Ω; A]`` alone (without contacts: the closure rows of ``Ω`` and ``A``), then the
+        body rows (``held``, ``anchors``, ``slots``: see :meth:`constraints`)."""
         g = self.grasp
         if self.use_contacts:
             jac = g.constraint_jacobian(state)
@@ -182,10 +223,11 @@ class EquilibriumProblem:
             jac = g.actuation_jacobian(state)
         else:
             jac = np.concatenate([g.closure_jacobian(state), g.actuation_jacobian(state)], axis=-2)
-        if self.bodies:
-            jac = np.concatenate([jac, self._body_rows(state, held)[1]], axis=-2)
-        if self.anchors:
-            jac = np.concatenate([jac, self._anchor_rows(state, anchors)[1]], axis=-2)
+        n_gap, n_tangent = self._slots(held, anchors, slots)
+        if n_gap:
+            jac = np.concatenate([jac, self._body_rows(state, held, n_gap)[1]], axis=-2)
+        if n_tangent:
+            jac = np.concatenate([jac, self._anchor_rows(state, anchors, n_tangent)[1]], axis=-2)
         return jac
 
     def constraint_residual(
@@ -194,29 +236,36 @@ class EquilibriumProblem:
         alpha: FloatArray | None = None,
         held: Held = None,
         anchors: Anchors = None,
+        *,
+        slots: Slots = None,
     ) -> FloatArray:
-        """Residual ``[ω; a − α]`` alone (no Jacobian: for the line search)."""
+        """Residual ``[ω; a − α]`` alone, then the body rows' (no Jacobian: for the line
+        search; the arguments as :meth:`constraints`)."""
         g = self.grasp
         lengths = g.tendon_lengths(state) - (self.alpha if alpha is None else alpha)
         if self.use_contacts:
             lengths = np.concatenate([g.contact_residual(state), lengths], axis=-1)
         elif g.n_closure_rows:
             lengths = np.concatenate([g.closure_residual(state), lengths], axis=-1)
-        if self.bodies:
-            lengths = np.concatenate([lengths, self._body_gaps(state, held)], axis=-1)
-        if self.anchors:
-            lengths = np.concatenate([lengths, self._anchor_rows(state, anchors)[0]], axis=-1)
+        n_gap, n_tangent = self._slots(held, anchors, slots)
+        if n_gap:
+            lengths = np.concatenate([lengths, self._body_gaps(state, held, n_gap)], axis=-1)
+        if n_tangent:
+            lengths = np.concatenate(
+                [lengths, self._anchor_rows(state, anchors, n_tangent)[0]], axis=-1
+            )
         return lengths
 
     def _held(self, held: Held, rows: int) -> list[tuple[int, ...]]:
         """The pairs held in each of ``rows`` configurations."""
         return _each_row(held, self.bodies, rows)
 
-    def _body_gaps(self, state: KinematicState, held: Held = None) -> FloatArray:
-        """The gaps ``(…, k)`` of the body pairs held: from the rows where they were evaluated
-        at this state, else alone (the line search needs no derivatives; the gap models are
-        kept in the state's memo for the rows, should the state become the next iterate's)."""
-        key = _memo_key(self.bodies if held is None else held)
+    def _body_gaps(self, state: KinematicState, held: Held, width: int) -> FloatArray:
+        """The gaps ``(…, width)`` of the body pairs held (padded with zeros): from the rows
+        where they were evaluated at this state, else alone (the line search needs no
+        derivatives; the gap models are kept in the state's memo for the rows, should the
+        state become the next iterate's)."""
+        key = _memo_key(self.bodies if held is None else held, width)
         memo: Any = state.memo.get(key)
         if memo is not None:
             return np.asarray(memo.gap)
@@ -225,22 +274,23 @@ class EquilibriumProblem:
         pairs = self._held(held, int(np.prod(np.shape(state.q_pin)[:-1], dtype=int)))
         geometry = bodies.batch_geometry(state, pairs)
         state.memo[(*key, "geometry")] = geometry
-        return bodies.batch_gaps(state, pairs, geometry)
+        return bodies.batch_gaps(state, pairs, geometry, pad_to=width)
 
     def _body_rows(
-        self, state: KinematicState, held: Held = None
+        self, state: KinematicState, held: Held, width: int
     ) -> tuple[FloatArray, FloatArray, Any]:
-        """Gaps ``(…, k)`` and Jacobians ``(…, k, nv)`` of the body pairs held, for every
-        configuration of the state at once (:meth:`~underact.bodies.BodyContacts.batch_rows`;
-        kept in the state's memo for the curvature)."""
-        key = _memo_key(self.bodies if held is None else held)
+        """Gaps ``(…, width)`` and Jacobians ``(…, width, nv)`` of the body pairs held (padded
+        with zero rows), for every configuration of the state at once
+        (:meth:`~underact.bodies.BodyContacts.batch_rows`; kept in the state's memo for the
+        curvature)."""
+        key = _memo_key(self.bodies if held is None else held, width)
         memo: Any = state.memo.get(key)
         if memo is None:
             bodies = self.grasp.bodies
             assert bodies is not None  # (a problem holds body pairs only of a grasp with them)
             pairs = self._held(held, int(np.prod(np.shape(state.q_pin)[:-1], dtype=int)))
             geometry: Any = state.memo.get((*key, "geometry"))
-            memo = bodies.batch_rows(state, pairs, geometry)
+            memo = bodies.batch_rows(state, pairs, geometry, pad_to=width)
             state.memo[key] = memo
         return memo.gap, memo.jac, memo
 
@@ -251,51 +301,57 @@ class EquilibriumProblem:
         mu: FloatArray,
         held: Held = None,
         anchors: Anchors = None,
+        *,
+        slots: Slots = None,
     ) -> FloatArray:
         """``S = ∇²V + Σ λ_i ∇²ω_i + Σ μ_j ∇²a_j`` (eq. 7), ``+ Σ ν_k ∇²g_k`` of the body pairs
         held, whose multipliers ``ν`` follow the tendons' in ``mu``, ``+ Σ ν_i ∇²h_i`` of the
-        tangent rows of their anchors (with friction) after them."""
+        tangent rows of their anchors (with friction) after them (the arguments as
+        :meth:`constraints`: with ``slots``, ``mu`` has the padded layout, and the padding
+        rows' multipliers are not read)."""
         n_t = len(self.grasp.tendons)
         hess = self.energy_hessian(state) + self.grasp.tendon_curvature(state, mu[..., :n_t])
         if self.use_contacts and lam.size:
             hess += self.grasp.contact_curvature(state, lam)
         elif lam.size:
             hess += self.grasp.closure_curvature(state, lam)
-        if self.bodies:  # mu continues with the body pairs' multipliers ν
-            k = n_t + len(self.bodies)
-            hess += self._body_curvature(state, mu[..., n_t:k], held)
-            if self.anchors:
-                hess += self._anchor_curvature(state, mu[..., k:], anchors)
+        n_gap, n_tangent = self._slots(held, anchors, slots)
+        k = n_t + n_gap  # mu continues with the body pairs' multipliers ν, then the tangents'
+        if n_gap:
+            hess += self._body_curvature(state, mu[..., n_t:k], held, n_gap)
+        if n_tangent:
+            hess += self._anchor_curvature(state, mu[..., k:], anchors, n_tangent)
         return hess
 
-    def _body_curvature(self, state: KinematicState, nu: FloatArray, held: Held) -> FloatArray:
+    def _body_curvature(
+        self, state: KinematicState, nu: FloatArray, held: Held, width: int
+    ) -> FloatArray:
         """``Σ_k ν_k ∇²g_k`` of the body pairs held (every configuration of the state at
-        once)."""
+        once; ``nu`` ``(…, width)``, a row's padding not read)."""
         bodies = self.grasp.bodies
         assert bodies is not None
-        return bodies.batch_curvature(self._body_rows(state, held)[2], nu)
+        return bodies.batch_curvature(self._body_rows(state, held, width)[2], nu)
 
     def _anchors(self, anchors: Anchors, rows: int) -> list[tuple[BodyAnchor, ...]]:
         """The anchors held in each of ``rows`` configurations."""
         return _each_row(anchors, self.anchors, rows)
 
     def _anchor_rows(
-        self, state: KinematicState, anchors: Anchors = None
+        self, state: KinematicState, anchors: Anchors, width: int
     ) -> tuple[FloatArray, FloatArray, list[Any]]:
-        """Values ``(…, r)`` and Jacobians ``(…, r, nv)`` of the anchors' tangent rows, one
-        configuration at a time (kept in the state's memo for the curvature)."""
+        """Values ``(…, width)`` and Jacobians ``(…, width, nv)`` of the anchors' tangent rows
+        (padded with zero rows), one configuration at a time (kept in the state's memo for
+        the curvature)."""
         chosen = self.anchors if anchors is None else anchors
-        key = ("underact.anchors", chosen if isinstance(chosen, tuple) else tuple(chosen))
+        key = ("underact.anchors", chosen if isinstance(chosen, tuple) else tuple(chosen), width)
         memo: Any = state.memo.get(key)
         if memo is None:
-            bodies = self.grasp.bodies
-            assert bodies is not None
             q, q_pin = np.asarray(state.q), np.asarray(state.q_pin)
             if q.ndim == 1:
-                memo = bodies.anchor_rows(q, q_pin, self._anchors(anchors, 1)[0])
+                memo = self._anchor_rows_at(q, q_pin, self._anchors(anchors, 1)[0], width)
             else:
                 each = [
-                    bodies.anchor_rows(a, b, h)
+                    self._anchor_rows_at(a, b, h, width)
                     for a, b, h in zip(q, q_pin, self._anchors(anchors, len(q)), strict=True)
                 ]
                 memo = (
@@ -306,11 +362,26 @@ class EquilibriumProblem:
             state.memo[key] = memo
         return memo[0], memo[1], memo[2]
 
-    def _anchor_curvature(self, state: KinematicState, nu: FloatArray, anchors: Anchors) -> Any:
-        """``Σ_i ν_i ∇²h_i`` of the anchors' tangent rows."""
+    def _anchor_rows_at(
+        self, q: FloatArray, q_pin: FloatArray, anchors: tuple[BodyAnchor, ...], width: int
+    ) -> tuple[FloatArray, FloatArray, list[Any]]:
+        """:meth:`~underact.bodies.BodyContacts.anchor_rows` at one configuration, padded
+        with zero rows to ``width``."""
+        if not _tangent_rows(anchors):  # (a row of a padded batch without any)
+            return np.zeros(width), np.zeros((width, self.grasp.nv)), []
         bodies = self.grasp.bodies
         assert bodies is not None
-        _, _, kept = self._anchor_rows(state, anchors)
+        h, jac, kept = bodies.anchor_rows(q, q_pin, anchors)
+        return (*_padded(h, jac, width), kept)
+
+    def _anchor_curvature(
+        self, state: KinematicState, nu: FloatArray, anchors: Anchors, width: int
+    ) -> Any:
+        """``Σ_i ν_i ∇²h_i`` of the anchors' tangent rows (``nu`` ``(…, width)``, a row's
+        padding not read)."""
+        bodies = self.grasp.bodies
+        assert bodies is not None
+        _, _, kept = self._anchor_rows(state, anchors, width)
         if np.ndim(nu) == 1:
             return bodies.curvature(kept, nu)
         return np.array([bodies.curvature(k, n) for k, n in zip(kept, nu, strict=True)])

@@ -145,6 +145,51 @@ def sqp_steps(
     return Steps(d, y, z, tau, solved, failure, infeasible)
 
 
+def dummy_columns(J: FloatArray, padding: BoolArray) -> FloatArray:
+    """``J`` ``(B, m, n)`` with one dummy coordinate per slot of its last ``r`` rows appended,
+    ``(B, m, n + r)``: a padding row (``padding`` ``(B, r)``, its ``J`` row zero) becomes
+    ``e_dummyᵀ``, a real row has 0 on every dummy (:func:`pad_with_dummies`). ``J`` keeps full
+    row rank where its real rows have it."""
+    n_batch, m, n = J.shape
+    r = padding.shape[1]
+    out = np.zeros((n_batch, m, n + r))
+    out[:, :, :n] = J
+    slots = np.arange(r)
+    out[:, m - r + slots, n + slots] = padding
+    return out
+
+
+def pad_with_dummies(
+    H: FloatArray,
+    g: FloatArray,
+    J: FloatArray,
+    c: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    padding: BoolArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The QPs of a batch whose rows hold different numbers of constraint rows, made one size
+    without changing any of them (docs/derivations.md, "Body contacts": padded batches).
+
+    ``padding`` ``(B, r)`` marks which of the last ``r`` rows of each ``J`` (``(B, m, n)``)
+    are padding (their ``J`` and ``c`` rows zero: a problem holding fewer body rows than the
+    batch's most). One dummy coordinate is appended per slot, ``W = 1``, ``g = 0``, box
+    ``±10³``; a padding row becomes ``e_dummyᵀ d = 0`` (:func:`dummy_columns`), a real row
+    leaves its dummy free. The step, multipliers and convexification of the real coordinates
+    and rows are those of the problem without the padding (the dummies are pinned or free with
+    nothing to gain: their steps and multipliers are 0), and ``J`` keeps full row rank where
+    the real rows have it. Returns ``H, g, J, c, lo, hi`` of ``n + r`` coordinates."""
+    n_batch, n = g.shape
+    r = padding.shape[1]
+    H_out = np.zeros((n_batch, n + r, n + r))
+    H_out[:, :n, :n] = H
+    H_out[:, np.arange(n, n + r), np.arange(n, n + r)] = 1.0
+    g_out = np.concatenate([g, np.zeros((n_batch, r))], axis=-1)
+    lo_out = np.concatenate([lo, np.full((n_batch, r), -1e3)], axis=-1)
+    hi_out = np.concatenate([hi, np.full((n_batch, r), 1e3)], axis=-1)
+    return H_out, g_out, dummy_columns(J, padding), c.copy(), lo_out, hi_out
+
+
 def box_step(
     K: FloatArray,
     W: FloatArray,
@@ -380,4 +425,11 @@ def _solve_qp(
     return res, 2.0 * tau
 
 
-__all__ = ["Steps", "box_step", "proxsuite_step", "sqp_steps"]
+__all__ = [
+    "Steps",
+    "box_step",
+    "dummy_columns",
+    "pad_with_dummies",
+    "proxsuite_step",
+    "sqp_steps",
+]

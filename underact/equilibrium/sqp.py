@@ -11,6 +11,8 @@ a batch of one; :func:`solve_equilibria` on many problems of one grasp at once.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -19,7 +21,7 @@ from numpy.typing import NDArray
 from underact.bodies import BodyAnchor
 from underact.equilibrium.kkt import certify_full_rank, matrix_rank
 from underact.equilibrium.problem import EquilibriumProblem
-from underact.equilibrium.qp import sqp_steps
+from underact.equilibrium.qp import dummy_columns, pad_with_dummies, sqp_steps
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
 
 FloatArray = NDArray[np.float64]
@@ -35,6 +37,11 @@ class _Rows:
     Three ways to evaluate, the same numbers: ``single`` (a batch of one: the single-state
     evaluation with a leading axis added), one batch state when the grasp broadcasts
     (:attr:`Grasp.batched`), else one state per row, stacked.
+
+    Rows holding different numbers of body rows share the batch: every row gets
+    :attr:`slots` body rows (gap rows, then tangent rows), its own first, then padding rows
+    ``0 = 0`` (:attr:`padding`) that the QP pins with a dummy coordinate each
+    (:func:`~underact.equilibrium.qp.pad_with_dummies`) and :func:`_results` drops.
     """
 
     def __init__(
@@ -56,6 +63,19 @@ class _Rows:
         self.anchors = (
             anchors if anchors is not None and any(a != problem.anchors for a in anchors) else None
         )
+        # the body rows' slots: as many gap and tangent rows as the rows holding most, and
+        # which of each row's are padding ((B, gap slots + tangent slots); None: none is)
+        pairs = held or [problem.bodies]
+        tangents = [sum(len(a.tangents) for a in each) for each in anchors or [problem.anchors]]
+        self.slots = (max(len(h) for h in pairs), max(tangents))
+        padding = np.concatenate(
+            [
+                np.array([len(h) for h in pairs])[:, None] <= np.arange(self.slots[0]),
+                np.array(tangents)[:, None] <= np.arange(self.slots[1]),
+            ],
+            axis=1,
+        )
+        self.padding: NDArray[np.bool_] | None = padding if padding.any() else None
         # the frames the body rows read, evaluated with the grasp's (one kinematic evaluation
         # for the contacts, the tendons and the body rows of every row of the batch)
         bodies = problem.grasp.bodies
@@ -102,10 +122,10 @@ class _Rows:
         return self._map(self.problem.energy_gradient, state)
 
     def _map_held(self, fn: Any, state: Any, rows: NDArray[np.int64], *args: Any) -> FloatArray:
-        """:meth:`_map` of ``fn(state, *args[, held, anchors])``, ``held`` the body pairs of
-        each of ``rows`` and ``anchors`` their anchors, where they are not the problem's own
-        (:meth:`_held_args`)."""
-        return self._map(fn, state, *args, *self._held_args(rows))
+        """:meth:`_map` of ``fn(state, *args[, held, anchors], slots=slots)``, ``held`` the
+        body pairs of each of ``rows`` and ``anchors`` their anchors, where they are not the
+        problem's own (:meth:`_held_args`), padded to the batch's :attr:`slots`."""
+        return self._map(partial(fn, slots=self.slots), state, *args, *self._held_args(rows))
 
     def residual(self, state: Any, rows: NDArray[np.int64]) -> FloatArray:
         return self._map_held(self.problem.constraint_residual, state, rows, self.alpha[rows])
@@ -114,11 +134,13 @@ class _Rows:
         alpha, held = self.alpha[rows], self._held_args(rows)
         if self.looped:
             pairs = [
-                self.problem.constraints(st, a, *(h[k] for h in held))
+                self.problem.constraints(st, a, *(h[k] for h in held), slots=self.slots)
                 for k, (st, a) in enumerate(zip(state, alpha, strict=True))
             ]
             return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-        c, jac = self.problem.constraints(state, alpha[0] if self.single else alpha, *held)
+        c, jac = self.problem.constraints(
+            state, alpha[0] if self.single else alpha, *held, slots=self.slots
+        )
         if self.single:
             return np.asarray(c, dtype=np.float64)[None], np.asarray(jac, dtype=np.float64)[None]
         return np.asarray(c, dtype=np.float64), np.asarray(jac, dtype=np.float64)
@@ -129,8 +151,10 @@ class _Rows:
     def hessian(self, state: Any, y: FloatArray, rows: NDArray[np.int64]) -> FloatArray:
         m_c = self.problem.n_contact_rows
 
-        def lagrangian(st: Any, yy: FloatArray, *held: Any) -> FloatArray:
-            return self.problem.lagrangian_hessian(st, yy[..., :m_c], yy[..., m_c:], *held)
+        def lagrangian(st: Any, yy: FloatArray, *held: Any, slots: Any) -> FloatArray:
+            return self.problem.lagrangian_hessian(
+                st, yy[..., :m_c], yy[..., m_c:], *held, slots=slots
+            )
 
         S = self._map_held(lagrangian, state, rows, y)
         return 0.5 * (S + np.swapaxes(S, -1, -2))
@@ -183,10 +207,12 @@ def solve_equilibria(
 
 
 def solve_batches(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
-    """Solve many problems, those of one grasp (with the same held coordinates, wrench,
-    settings and number of body pairs held) together as one batch of the SQP loop; each
-    result is what :func:`solve_equilibrium` gives for that problem (to rounding: the batch's
-    numbers are summed in another order).
+    """Solve many problems, those of one grasp (with the same held coordinates, wrench and
+    settings) together as one batch of the SQP loop; each result is what
+    :func:`solve_equilibrium` gives for that problem (to rounding: the batch's numbers are
+    summed in another order). Problems holding different numbers of body pairs (and tangent
+    rows, with friction) share the batch: each row's body rows are padded to the most any
+    holds with rows that change none of its numbers (:class:`_Rows`).
 
     A grasp whose contact, tendon and joint models do not all broadcast over a batch
     (:attr:`Grasp.batched`) is evaluated row by row inside the same loop.
@@ -205,8 +231,6 @@ def solve_batches(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
             p.use_contacts,
             p.settings,
             p.wrench.tobytes(),
-            len(p.bodies),
-            p.n_body_rows,
         )
         groups.setdefault(key, []).append(i)
     for members in groups.values():
@@ -223,14 +247,12 @@ def solve_single(problem: EquilibriumProblem) -> Equilibrium:
 
 def _same_batch(p: EquilibriumProblem, first: EquilibriumProblem) -> bool:
     """Whether ``p`` can share ``first``'s batch: the same grasp, held coordinates, contacts,
-    settings and wrench (compared by identity first: a map's level shares them all), and as
-    many body pairs held (each row evaluates its own)."""
+    settings and wrench (compared by identity first: a map's level shares them all; the body
+    pairs held may differ, each row evaluates its own, padded: :class:`_Rows`)."""
     return (
         p.grasp is first.grasp
         and p.fixed == first.fixed
         and p.use_contacts == first.use_contacts
-        and len(p.bodies) == len(first.bodies)
-        and p.n_body_rows == first.n_body_rows
         and (p.settings is first.settings or p.settings == first.settings)
         and (p.wrench is first.wrench or np.array_equal(p.wrench, first.wrench))
     )
@@ -270,8 +292,14 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     jf = jac[:, :, free]
     n_rows = jac.shape[1]
     y = np.zeros((n_batch, n_rows))
-    if n_rows:  # least-squares multipliers to start: y = −(Jᵀ)⁺ g
+    pads = ev.padding
+    if n_rows and pads is None:  # least-squares multipliers to start: y = −(Jᵀ)⁺ g
         y = _least_squares_multipliers(jf, grad[:, free])
+    elif n_rows and pads is not None:  # with a dummy coordinate per padding row (y = 0 there)
+        dummies = np.zeros((n_batch, pads.shape[1]))
+        y = _least_squares_multipliers(
+            dummy_columns(jf, pads), np.concatenate([grad[:, free], dummies], axis=-1)
+        )
     z = np.zeros((n_batch, nv))
     rho = np.ones(n_batch)
 
@@ -335,7 +363,17 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             x = g.difference(zero, q[idx])
         lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
         hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
-        steps = sqp_steps(lag_f, grad_f, jac_f, c if every else c[idx], lo, hi, s, symmetric=True)
+        c_f = c if every else c[idx]
+        padding = None if ev.padding is None else ev.padding[rows[idx]]
+        if padding is not None and padding.any():  # a dummy coordinate per body-row slot
+            n_f = grad_f.shape[-1]
+            padded = pad_with_dummies(lag_f, grad_f, jac_f, c_f, lo, hi, padding)
+            steps = sqp_steps(*padded, s, symmetric=True)
+            y_pad = steps.y.copy()
+            y_pad[:, n_rows - padding.shape[1] :][padding] = 0.0  # (rounding: ~1e-17 there)
+            steps = replace(steps, d=steps.d[:, :n_f], z=steps.z[:, :n_f], y=y_pad)
+        else:
+            steps = sqp_steps(lag_f, grad_f, jac_f, c_f, lo, hi, s, symmetric=True)
         for k, text in steps.failure.items():
             i = int(rows[idx[k]])
             status[i], reason[i], infeasible[i] = Status.QP_FAILED, text, steps.infeasible[k]
@@ -407,7 +445,8 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         state = trial
         jac = ev.jacobian(state, rows)
         grad = ev.gradient(state)
-    return _results(problems, finals, status, reason, infeasible, iterations)
+    slots = None if ev.padding is None else ev.slots
+    return _results(problems, finals, status, reason, infeasible, iterations, slots)
 
 
 def _least_squares_multipliers(J: FloatArray, g: FloatArray) -> FloatArray:
@@ -528,7 +567,11 @@ def _results(
     reason: list[str],
     infeasible: NDArray[np.bool_],
     iterations: NDArray[np.int64],
+    slots: tuple[int, int] | None = None,
 ) -> list[Equilibrium]:
+    """The problems' results from the rows' last iterates (``finals``); ``slots``: the body
+    rows' gap and tangent slots of a padded batch (:class:`_Rows`), whose padding rows each
+    result drops (its ``kkt`` Jacobian and ``body_multipliers`` hold its own rows only)."""
     first = problems[0]
     g = first.grasp
     m_c = first.n_contact_rows
@@ -556,6 +599,16 @@ def _results(
         lag, jac, forces = f["lag"], f["jac"], f["forces"]
         for k, i in enumerate(f["rows"].tolist()):
             lam, mu, q_k = lam_all[k], mu_all[k], q[k]
+            jac_k, nu_k = jac[k], nu_all[k]
+            if slots is not None:  # the row's own body rows: its gap rows, its tangent rows
+                n_gap = len(problems[i].bodies)
+                own = np.concatenate(
+                    [
+                        np.arange(m_ct + n_gap),
+                        m_ct + slots[0] + np.arange(problems[i].n_body_rows - n_gap),
+                    ]
+                )
+                jac_k, nu_k = jac_k[own], y[k, own[m_ct:]]
             st = f["states"][k] if f["states"] is not None else None
             out[i] = Equilibrium(
                 q=q_k,
@@ -574,9 +627,9 @@ def _results(
                 energy=energy[k],
                 problem=problems[i],
                 infeasible=bool(infeasible[i]),
-                kkt=KKTData(lag[k], jac[k], tuple(a[k] for a in forces), q_k, lam, mu),
+                kkt=KKTData(lag[k], jac_k, tuple(a[k] for a in forces), q_k, lam, mu),
                 state=st,
-                body_multipliers=nu_all[k],
+                body_multipliers=nu_k,
             )
     assert all(r is not None for r in out)
     return [r for r in out if r is not None]
