@@ -1177,7 +1177,7 @@ class BodyContacts:
         the features that touch, configuration by configuration)."""
         q_pin = np.asarray(state.q_pin).reshape(-1, self.model.nq)
         return [
-            self._chosen(row, h, closest=True, world=False)
+            self._chosen(row, h, closest=True, world=False) if len(h) else []
             for row, h in zip(q_pin, held, strict=True)
         ]
 
