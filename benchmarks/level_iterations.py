@@ -10,7 +10,8 @@ maps are `bench.py`'s `bodies_map(0.00025)` ones:
 
 It reports nodes, stable nodes, the best wall time of ``--repeat`` uncounted maps and stable
 nodes per second, then (one counted map: it wraps the solver's private functions to count and
-changes no result) the SQP batches, active-set rounds, levels and group-iterations, and,
+changes no result) the SQP batches, active-set rounds, levels, group-iterations and
+row-iterations (each problem's iterations, summed over every problem the SQP solved), and,
 with ``--per-level``, each level's batches. ``--save FILE.npz`` writes the map's ``q``,
 ``stable``, ``grid`` and ``body_contacts`` to compare maps node for node (``--compare
 FILE.npz`` prints the largest difference of ``q`` over the nodes of both).
@@ -41,7 +42,7 @@ MAPS = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--map", choices=sorted(MAPS), default="pinch")
-    parser.add_argument("--bodies", choices=("contact", "friction"), default="contact")
+    parser.add_argument("--bodies", choices=("contact", "friction", "ignore"), default="contact")
     parser.add_argument("--repeat", type=int, default=3, help="uncounted maps timed (best)")
     parser.add_argument("--per-level", action="store_true")
     parser.add_argument("--save", help="write q, stable, grid, body_contacts to this .npz")
@@ -64,6 +65,7 @@ def main() -> None:
 
     levels: list[list[int]] = []
     rounds: list[int] = []
+    row_iterations = [0]
     current: list[int] | None = None
     solve, batches, equilibria = sqp._solve, sqp.solve_batches, manifold.solve_equilibria
 
@@ -71,6 +73,7 @@ def main() -> None:
         out = solve(problems, single=single)
         if current is not None:
             current.append(max(r.iterations for r in out))
+            row_iterations[0] += sum(r.iterations for r in out)
         return out
 
     def counted_batches(problems: Sequence[Any]) -> Any:
@@ -103,7 +106,8 @@ def main() -> None:
     )
     print(
         f"{sum(len(v) for v in levels)} SQP batches in {len(rounds)} active-set rounds over "
-        f"{len(levels)} levels: {sum(sum(v) for v in levels)} group-iterations"
+        f"{len(levels)} levels: {sum(sum(v) for v in levels)} group-iterations, "
+        f"{row_iterations[0]} row-iterations (Σ over every problem solved of its iterations)"
     )
     if args.per_level:
         for level in levels:
