@@ -22,10 +22,10 @@ are held is settled here, the outer loop of an active-set method:
    hardest leaves and the problem is solved again from the solution;
 4. until neither happens, an active set repeats, or :data:`MAX_ROUNDS` rounds.
 
-Each round solves the problems still open together
-(:func:`~underact.equilibrium.sqp.solve_batches` groups those holding as many pairs; each row
-evaluates its own). Every result carries the smallest gap of all pairs (``clearance``); one
-that penetrates is judged ``collision`` (:mod:`underact.analysis.judge`).
+Each round solves the problems still open together, as one SQP batch
+(:func:`~underact.equilibrium.sqp.solve_batches`: each row evaluates its own pairs, its body
+rows padded to the most any row holds). Every result carries the smallest gap of all pairs
+(``clearance``); one that penetrates is judged ``collision`` (:mod:`underact.analysis.judge`).
 """
 
 from __future__ import annotations
