@@ -208,6 +208,12 @@ def test_a_batch_of_rows_holding_different_numbers_of_pairs(bodies: str, monkeyp
         assert r.problem is p and len(r.body_multipliers) == p.n_body_rows
         _assert_same(r, sqp.solve_batches([p])[0])
         _assert_same(r, sqp.solve_single(p))
+    # evaluated row by row (a grasp whose plugins do not broadcast), padded the same
+    grasp = problems[0].grasp
+    monkeypatch.setattr(type(grasp.contacts[0]), "batched", False)
+    assert not grasp.batched
+    for r, looped in zip(together, sqp.solve_batches(problems), strict=True):
+        _assert_same(looped, r)
 
 
 def _grouped(problems: Sequence[EquilibriumProblem]) -> list[Equilibrium]:
