@@ -200,7 +200,9 @@ class EquilibriumProblem:
         if slots is not None:
             return slots
         pairs = held if isinstance(held, list) else [self.bodies if held is None else held]
-        each = anchors if isinstance(anchors, list) else [anchors or self.anchors]
+        each = (
+            anchors if isinstance(anchors, list) else [self.anchors if anchors is None else anchors]
+        )
         return (
             max((len(h) for h in pairs), default=0),
             max((_tangent_rows(a) for a in each), default=0),
