@@ -274,14 +274,14 @@ def _print_design_rules(out: Any, d: dict[str, Any]) -> None:
         )
     b = r["buckling"]
     su = d["initial_grasp"].get("squeeze_unit", L)
-    out.print(
-        "  squeeze continuation: "
-        + (
-            f"grasp lost {fmt(b['squeeze'], su)} past the initial squeeze ({literal(b['reason'])})"
-            if b["squeeze"] is not None
-            else f"stable up to {fmt(b['max_squeeze'], su)} more"
-        )
-    )
+    if b["squeeze"] is not None:
+        ends = "precision grasp ends" if b.get("event") == "body contact" else "grasp lost"
+        line = f"{ends} {fmt(b['squeeze'], su)} past the initial squeeze: {literal(b['reason'])}"
+    elif b["reason"] == "stable throughout":
+        line = f"stable up to {fmt(b['max_squeeze'], su)} more"
+    else:
+        line = literal(b["reason"])
+    out.print("  squeeze continuation: " + line)
 
 
 def matrix_table(m: dict[str, Any], title: str) -> Any:

@@ -255,7 +255,12 @@ class Report:
                     "squeeze": None
                     if r.buckling.squeeze is None
                     else conv(r.buckling.squeeze, squeeze_unit),
+                    "event": r.buckling.event,
                     "reason": r.buckling.reason,
+                    "held_to": conv(r.buckling.held_to, squeeze_unit),
+                    "normal_forces": [conv(n, "N") for n in r.buckling.normal_forces],
+                    "pairs": list(r.buckling.pairs),
+                    "solver": r.buckling.solver,
                     "max_squeeze": conv(r.buckling.max_squeeze, squeeze_unit),
                 },
                 "flagged": list(r.flagged),

@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from underact.analysis.stability import Stability, analyse_stability
-from underact.equilibrium import Equilibrium, build_equilibrium, solve_equilibrium
+from underact.equilibrium import Equilibrium, build_equilibrium
 
 FloatArray = NDArray[np.float64]
 
@@ -155,74 +155,220 @@ def instant_centres(
     return tuple(out)
 
 
+#: What ends the squeeze continuation (:attr:`BucklingSearch.event`): a body contact begins
+#: (fingers that meet, a finger on the palm, the object on a link off its pads), the grasp
+#: buckles, a pad lets go, or no equilibrium exists further on.
+SQUEEZE_EVENTS = ("body contact", "buckling", "pads let go", "no equilibrium")
+
+#: Resolution [m, or rad for angle inputs] to which the squeeze continuation locates its event.
+SQUEEZE_RESOLUTION = 1e-6
+
+#: SQP iterations a squeeze step of the design rules' continuation gets before it is cut:
+#: warm-started steps of a fraction of a millimetre converge in 2 or 3 (the iHY pinch on
+#: 25 mm: 2 for steps of 0.1 mm); a step that needs more is past an event or too long, and a
+#: shorter one is cheaper than the full solve (past the fingertips meeting, 40 to 90
+#: iterations and 0.4 to 1.4 s that end in ProxSuite's iteration limit).
+SQUEEZE_STEP_ITERATIONS = 6
+
+
 @dataclass(frozen=True)
 class BucklingSearch:
-    """Result of the squeeze continuation.
+    """Result of the squeeze continuation (:func:`buckling_squeeze`).
 
     Attributes:
-        squeeze: Extra squeeze [m] at which the grasp is first lost, ``None`` if never up to
-            ``max_squeeze``.
-        reason: What was lost there: ``positive reduced stiffness`` (buckling), ``normal
-            forces push``, or the solver's status (e.g. ``qp_failed``: the tendons cannot be
-            pulled further within the joint limits).
-        max_squeeze: Largest extra squeeze tried [m].
+        squeeze: Extra squeeze past the initial grasp [m, or rad for angle inputs] at which
+            the grasp is first lost or stops being a grasp by the pads (to
+            :data:`SQUEEZE_RESOLUTION`), ``None`` if never up to ``max_squeeze``.
+        reason: The physical cause there and its fix, one sentence (``stable throughout``
+            when ``squeeze`` is ``None``).
+        max_squeeze: Largest extra squeeze tried [m, or rad].
+        event: What happened (one of :data:`SQUEEZE_EVENTS`), ``None`` if nothing did.
+        held_to: The largest extra squeeze at which the grasp was still as it started: stable,
+            every pad pushing, no body contact beyond those it started with [m, or rad].
+        normal_forces: Each pad's normal force at ``held_to`` [N].
+        pairs: The body pairs that meet (``event == "body contact"``), by label.
+        solver: For ``no equilibrium``: the solver's status and reason at the failed solve (a
+            secondary detail; ``reason`` gives the physical cause), else ``None``.
     """
 
     squeeze: float | None
     reason: str
     max_squeeze: float
+    event: str | None = None
+    held_to: float = 0.0
+    normal_forces: tuple[float, ...] = ()
+    pairs: tuple[str, ...] = ()
+    solver: str | None = None
 
 
 def buckling_squeeze(
     eq: Equilibrium,
     *,
-    step: float = 0.002,
+    step: float = 0.00025,
+    max_step: float = 0.002,
     max_squeeze: float = 0.01,
-    bisections: int = 5,
+    resolution: float = SQUEEZE_RESOLUTION,
     closing: FloatArray | None = None,
 ) -> BucklingSearch:
-    """Extra squeeze beyond ``eq`` at which the grasp first loses stability.
+    """Extra squeeze beyond ``eq`` at which the grasp is first lost, and why.
 
     Continuation: every tendon is moved the way that closes the hand (``closing``, ±1 per
-    tendon, :func:`~underact.grasping.closing_directions`; default: shortened) in steps of
-    ``step``, each equilibrium warm-started from the last; the first step that is unstable (or
-    fails to solve) is bisected.
+    tendon, :func:`~underact.grasping.closing_directions`; default: shortened), each step's
+    equilibrium warm-started from the last one and given :data:`SQUEEZE_STEP_ITERATIONS` SQP
+    iterations. A step that converges with the grasp as it was (stable, every pad pushing,
+    no new body contact) is taken and the next one doubled (up to ``max_step``); any other
+    step is cut to a quarter, until it is shorter than ``resolution``: there the event is
+    located, and the step's outcome names it (:data:`SQUEEZE_EVENTS`):
+
+    - **body contact**: a pair of bodies not held at ``eq`` enters (the step's solve stops
+      there: :func:`~underact.grasping._squeeze_step`, ``stop_entering``). Squeezed further,
+      the tendons press the fingers on each other (or the object on a link off its pads): a
+      grasp by the pads no longer, which is where the continuation stops.
+    - **buckling**: ``Zᵀ S Z`` loses definiteness, at a solution or at an iterate on the
+      constraints past it (the unstable symmetric branch, where the SQP is not left to run).
+    - **pads let go**: a pad's normal force stops pushing.
+    - **no equilibrium**: the step solved in full still fails; the reason is the physical
+      cause at its last iterate (:func:`~underact.grasping.physical_causes`: a joint on its
+      stop, a contact off its pad, bodies pressing), the solver's words only in ``solver``.
+
+    The first step is ``step``; its cost is a few ms per step (the iHY pinch on 25 mm: its
+    fingertips located to 1 µm in about 20 steps).
     """
+    from underact.grasping import _past_stability, _squeeze_step
+
     g = eq.problem.grasp
     alpha0 = eq.problem.alpha
-    sign = -np.ones(alpha0.size) if closing is None or not len(closing) else closing
-    settings = replace(eq.settings, max_iterations=min(eq.settings.max_iterations, 25))
+    sign = -np.ones(alpha0.size) if closing is None or not len(closing) else np.asarray(closing)
+    settings = eq.settings
+    brief = replace(settings, max_iterations=min(settings.max_iterations, SQUEEZE_STEP_ITERATIONS))
+    start_forces = tuple(f.normal for f in analyse_stability(eq).forces)
 
-    def check(delta: float, guess: FloatArray) -> tuple[str | None, FloatArray]:
+    done, reached, forces = 0.0, eq, start_forces
+    while done < max_squeeze * (1 - 1e-12):
+        step = min(step, max_squeeze - done)
         problem = build_equilibrium(
-            g, alpha0 + sign * delta, guess=guess, wrench=eq.problem.wrench, settings=settings
+            g,
+            alpha0 + sign * (done + step),
+            guess=reached.q,
+            wrench=eq.problem.wrench,
+            settings=brief,
         )
-        result = solve_equilibrium(problem)
-        if not result.converged:
-            return f"no equilibrium ({result.status}: {result.reason})", guess
-        st = analyse_stability(result)
-        for name in ("positive reduced stiffness", "normal forces push", "independent constraints"):
-            if not st.condition(name).satisfied:
-                return name, result.q
-        return None, result.q
+        result, begins = _squeeze_step(problem, cut=True)
+        located = step <= resolution
+        if not result.converged and not begins and located and not _past_stability(result):
+            # the last, shortest step: solved in full before it is called a failure
+            result, begins = _squeeze_step(replace(problem, settings=settings), cut=True)
+        event = _squeeze_event(g, reached, result, begins)
+        if event is None:
+            done, reached = done + step, result
+            forces = tuple(f.normal for f in analyse_stability(result).forces)
+            step = min(2.0 * step, max_step)
+            continue
+        if not located:
+            step *= 0.25
+            continue
+        kind, reason, pairs = event
+        return BucklingSearch(
+            done + step,
+            reason,
+            max_squeeze,
+            kind,
+            done,
+            forces,
+            pairs,
+            None if kind != "no equilibrium" else f"{result.status}: {result.reason}",
+        )
+    return BucklingSearch(None, "stable throughout", max_squeeze, None, done, forces)
 
-    good, guess = 0.0, eq.q
-    delta = step
-    while delta <= max_squeeze + 1e-15:
-        lost, q = check(delta, guess)
-        if lost is not None:
-            lo, hi, reason = good, delta, lost
-            for _ in range(bisections):
-                mid = 0.5 * (lo + hi)
-                lost_mid, q_mid = check(mid, guess)
-                if lost_mid is None:
-                    lo, guess = mid, q_mid
-                else:
-                    hi, reason = mid, lost_mid
-            return BucklingSearch(hi, reason, max_squeeze)
-        good, guess = delta, q
-        delta += step
-    return BucklingSearch(None, "stable throughout", max_squeeze)
+
+def _squeeze_event(
+    grasp: Any, reached: Equilibrium, result: Equilibrium, begins: bool
+) -> tuple[str, str, tuple[str, ...]] | None:
+    """What ends the grasp of ``reached`` in the step to ``result`` (``begins``: a body pair
+    not held enters there): ``(event, physical reason, pairs)``, or ``None`` if the grasp
+    goes on as it was."""
+    from underact.grasping import _new_contact, _past_stability, physical_causes
+
+    bodies = grasp.bodies
+    if bodies is not None and (begins or _new_contact(grasp, reached, result)):
+        from underact.bodies import ADD_GAP
+
+        held = {bodies.groups[k] for k in reached.problem.bodies}
+        gaps = bodies.gaps(grasp.to_pinocchio(result.q))
+        met = np.flatnonzero(gaps < -ADD_GAP) if begins else result.problem.bodies
+        entering = [int(k) for k in met if bodies.groups[k] not in held]
+        return _body_contact(grasp, entering, reached)
+    if not result.converged:
+        if _past_stability(result):
+            return "buckling", _BUCKLES, ()
+        causes = physical_causes(grasp, result.q, held=result.problem.bodies)
+        return (
+            "no equilibrium",
+            "no equilibrium holds the pads on the object a squeeze further: "
+            + ("; ".join(causes) if causes else _FOLD),
+            (),
+        )
+    st = analyse_stability(result)
+    if not st.condition("positive reduced stiffness").satisfied:
+        return "buckling", _BUCKLES, ()
+    if not st.condition("normal forces push").satisfied:
+        let_go = [
+            c.pad.name for c, f in zip(grasp.contacts, st.forces, strict=True) if f.normal <= 0.0
+        ]
+        return (
+            "pads let go",
+            f"the pads let go: the normal force at {', '.join(let_go) or 'a pad'} falls to "
+            "zero, the fingers no longer press the object (fix: a squeeze short of it)",
+            (),
+        )
+    if not st.condition("independent constraints").satisfied:
+        causes = physical_causes(grasp, result.q, held=result.problem.bodies)
+        return (
+            "no equilibrium",
+            "the hand locks, its constraints dependent: " + ("; ".join(causes) or _FOLD),
+            (),
+        )
+    return None
+
+
+_BUCKLES = (
+    "the grasp buckles: the smallest eigenvalue of its reduced stiffness Zᵀ S Z falls to zero, "
+    "and the object gives way along the softest mode (fix: a squeeze short of it, or contact "
+    "forces that point farther from the fingers' instant centres, rule 3)"
+)
+
+_FOLD = (
+    "the equilibrium path folds back, so the tendons cannot close the hand further with "
+    "the pads on the object (fix: a squeeze short of it)"
+)
+
+
+def _body_contact(
+    grasp: Any, entering: list[int], reached: Equilibrium
+) -> tuple[str, str, tuple[str, ...]]:
+    """The event of body pairs ``entering`` (indices of :attr:`Grasp.bodies`' pairs) after
+    the grasp ``reached``: the bodies named, the pads' forces before it, what follows."""
+    bodies = grasp.bodies
+    pairs = tuple(dict.fromkeys(bodies.pairs[k].label for k in entering))
+    kinds = {bodies.pairs[k].kind for k in entering}
+    forces = ", ".join(f"{f.normal:.3g} N" for f in analyse_stability(reached).forces)
+    where = ", ".join(pairs) or "two bodies"
+    if kinds == {"object"}:
+        what = (
+            f"the object meets a hand body off its pads ({where}), the pads pressing "
+            f"{forces} just before; squeezed further, the object rests on that body too"
+        )
+    else:
+        what = (
+            f"the fingers meet ({where}), the pads pressing {forces} just before; squeezed "
+            "further, the tendons press the fingers on each other instead of the pads on the "
+            "object"
+        )
+    return (
+        "body contact",
+        what + " (fix: a squeeze short of it, or more clearance between those bodies)",
+        pairs,
+    )
 
 
 def design_rules(
@@ -264,7 +410,9 @@ def design_rules(
             normal_forces=(),
             passive_force=False,
             centres=centres,
-            buckling=BucklingSearch(0.0, "no squeezed equilibrium to start from", max_squeeze),
+            buckling=BucklingSearch(
+                None, "not run: there is no squeezed equilibrium to start from", max_squeeze
+            ),
             flagged=tuple(c.pad for c in centres if c.points_at_centre),
         )
     st = stability or analyse_stability(eq)
