@@ -48,7 +48,7 @@ def test_equilibrium_point_finger_is_flagged_at_first_contact() -> None:
 def test_ihy_passes_the_design_rules(name: str) -> None:
     grasp = pinch(name)
     ig = initial_grasp(grasp)
-    rules = design_rules(ig.equilibrium, touch=(ig.touch_q, ig.touch.mu), max_squeeze=0.002)
+    rules = design_rules(ig.equilibrium, touch=(ig.touch_q, ig.touch.mu), max_squeeze=0.0005)
     assert rules.restores and rules.elastic_restoration > 0
     assert rules.passive_force and all(n > 1.0 for n in rules.normal_forces)
     assert rules.flagged == ()
@@ -87,7 +87,8 @@ def fine_continuation(
     eq: Any, closing: np.ndarray, step: float, until: float
 ) -> list[tuple[float, Any]]:
     """An independent continuation: the squeeze past ``eq`` in equal ``step`` [m], each solved
-    in full from the last, up to ``until`` or the first step that fails."""
+    in full from the last, up to ``until``, the first step that fails, or the first that holds
+    a body pair ``eq`` does not (past it the solves fail slowly)."""
     from underact.equilibrium import build_equilibrium, solve_equilibrium
 
     g, out, guess = eq.problem.grasp, [], eq.q
@@ -97,6 +98,8 @@ def fine_continuation(
         if not result.converged:
             break
         out.append((k * step, result))
+        if set(result.problem.bodies) - set(eq.problem.bodies):
+            break
         guess = result.q
     return out
 
@@ -178,3 +181,56 @@ def test_fingertips_pressed_together_buckle_where_the_reduced_stiffness_reaches_
     (s0, _), (s1, _) = path[-2:]
     zero_at = s1 + lam[-1] * (s1 - s0) / (lam[-2] - lam[-1])
     assert b.held_to - 2e-7 <= zero_at <= b.squeeze + 2e-7
+
+
+def test_a_squeeze_that_drives_a_joint_onto_its_stop_names_the_joint() -> None:
+    """The pads-only pin-jointed pinch squeezed on: its distal joints close onto their upper
+    stops (1.2 rad) about 0.86 mm past its grasp, which locks the fingers — no equilibrium
+    with the pads on the object beyond. The reason names the joints and the fix, not the
+    solver; a continuation in 0.1 mm steps finds the grasp stable up to there, and the
+    equilibrium where the rule last held it has the distal joints just short of the stop."""
+    from underact.equilibrium import build_equilibrium, solve_equilibrium
+
+    grasp = pinch("ihy-pinch-simple")
+    ig = initial_grasp(grasp)
+    b = buckling_squeeze(ig.equilibrium, max_squeeze=0.002, closing=ig.closing)
+    assert b.event == "no equilibrium" and b.squeeze is not None
+    assert not any(word in b.reason for word in SOLVER_WORDS)
+    assert "'f1_distal' is on its upper stop" in b.reason and "fix:" in b.reason
+    assert b.solver is not None  # the solver's own words, kept as a detail
+    path = fine_continuation(ig.equilibrium, ig.closing, 1e-4, np.floor(b.held_to * 1e4) * 1e-4)
+    assert path[-1][0] > b.held_to - 1e-4
+    for _, r in path:
+        assert analyse_stability(r).stable
+    last = solve_equilibrium(
+        build_equilibrium(
+            grasp, ig.equilibrium.problem.alpha + ig.closing * b.held_to, guess=path[-1][1].q
+        )
+    )
+    assert last.converged
+    _, hi = grasp.limits()
+    x = grasp.difference(grasp.initial_guess_zero(), last.q)
+    for name in ("f1_distal", "f2_distal"):
+        i = [c.label for c in grasp.coordinates].index(name)
+        assert 0.0 <= hi[i] - x[i] < 1e-3, (name, hi[i] - x[i])
+
+
+def test_the_report_says_where_the_pinch_fingers_meet(capsys: pytest.CaptureFixture[str]) -> None:
+    """``underact report`` on the paper's case: the squeeze line names the event and the
+    bodies in physical words (in paper units), the JSON the same with the solver kept apart."""
+    import json
+
+    from underact.cli.main import main
+
+    args = ["report", "ihy-pinch", "--object", "cylinder:diameter=25mm"]
+    assert main([*args, "--units", "paper"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "squeeze continuation" in ln)
+    assert "precision grasp ends 0.19" in line and " mm past the initial squeeze" in line
+    assert "the fingers meet (f1_distal_link_1 – f2_distal_link_1)" in line
+    assert not any(word in line for word in SOLVER_WORDS)
+    assert main([*args, "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)["design_rules"]["buckling"]
+    assert b["event"] == "body contact" and b["solver"] is None
+    assert b["pairs"] == ["f1_distal_link_1 – f2_distal_link_1"]
+    assert 0.0 < b["squeeze"] - b["held_to"] <= SQUEEZE_RESOLUTION
+    assert len(b["normal_forces"]) == 2 and min(b["normal_forces"]) > 1.0

@@ -19,7 +19,7 @@ four-bar motion, for a flexure finger the motion the force actually excites.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from underact.analysis.stability import Stability, analyse_stability
-from underact.equilibrium import Equilibrium, build_equilibrium
+from underact.equilibrium import Equilibrium, Status, build_equilibrium
 
 FloatArray = NDArray[np.float64]
 
@@ -170,6 +170,11 @@ SQUEEZE_RESOLUTION = 1e-6
 #: iterations and 0.4 to 1.4 s that end in ProxSuite's iteration limit).
 SQUEEZE_STEP_ITERATIONS = 6
 
+#: SQP iterations of the last, shortest step when :data:`SQUEEZE_STEP_ITERATIONS` did not
+#: settle it, before it is called a failure (past the pin-jointed pinch's distal stop with
+#: ``bodies="ignore"`` the solve runs 45 iterations, 1.3 s, to fail in its line search).
+SQUEEZE_CHECK_ITERATIONS = 25
+
 
 @dataclass(frozen=True)
 class BucklingSearch:
@@ -204,7 +209,7 @@ class BucklingSearch:
 def buckling_squeeze(
     eq: Equilibrium,
     *,
-    step: float = 0.00025,
+    step: float = 1e-5,
     max_step: float = 0.002,
     max_squeeze: float = 0.01,
     resolution: float = SQUEEZE_RESOLUTION,
@@ -216,9 +221,12 @@ def buckling_squeeze(
     tendon, :func:`~underact.grasping.closing_directions`; default: shortened), each step's
     equilibrium warm-started from the last one and given :data:`SQUEEZE_STEP_ITERATIONS` SQP
     iterations. A step that converges with the grasp as it was (stable, every pad pushing,
-    no new body contact) is taken and the next one doubled (up to ``max_step``); any other
-    step is cut to a quarter, until it is shorter than ``resolution``: there the event is
-    located, and the step's outcome names it (:data:`SQUEEZE_EVENTS`):
+    no new body contact) is taken and the next one doubled, up to ``max_step`` and, while the
+    smallest eigenvalue ``λ`` of ``Zᵀ S Z`` falls, to half the distance to where the chord of
+    the last two ``λ`` reaches zero (past that zero a step lands on the unstable branch, a
+    saddle on which SQP iterations cost tens of ms each). Any other step is cut to a quarter,
+    until it is no longer than ``resolution``: there the event is located, and that step's
+    outcome names it (:data:`SQUEEZE_EVENTS`):
 
     - **body contact**: a pair of bodies not held at ``eq`` enters (the step's solve stops
       there: :func:`~underact.grasping._squeeze_step`, ``stop_entering``). Squeezed further,
@@ -227,12 +235,13 @@ def buckling_squeeze(
     - **buckling**: ``Zᵀ S Z`` loses definiteness, at a solution or at an iterate on the
       constraints past it (the unstable symmetric branch, where the SQP is not left to run).
     - **pads let go**: a pad's normal force stops pushing.
-    - **no equilibrium**: the step solved in full still fails; the reason is the physical
-      cause at its last iterate (:func:`~underact.grasping.physical_causes`: a joint on its
-      stop, a contact off its pad, bodies pressing), the solver's words only in ``solver``.
+    - **no equilibrium**: the step, given :data:`SQUEEZE_CHECK_ITERATIONS`, still fails, or
+      its constraints become dependent; the reason is the physical cause at its last iterate
+      (:func:`~underact.grasping.physical_causes`: a joint on its stop, a contact off its
+      pad, bodies pressing), the solver's words only in ``solver``.
 
-    The first step is ``step``; its cost is a few ms per step (the iHY pinch on 25 mm: its
-    fingertips located to 1 µm in about 20 steps).
+    ``step`` is the first step [m, or rad]. Each step costs a few ms (the iHY pinch on 25 mm:
+    its fingertips located to 1 µm in about 15 steps, 0.05 s).
     """
     from underact.grasping import _past_stability, _squeeze_step
 
@@ -240,10 +249,9 @@ def buckling_squeeze(
     alpha0 = eq.problem.alpha
     sign = -np.ones(alpha0.size) if closing is None or not len(closing) else np.asarray(closing)
     settings = eq.settings
-    brief = replace(settings, max_iterations=min(settings.max_iterations, SQUEEZE_STEP_ITERATIONS))
-    start_forces = tuple(f.normal for f in analyse_stability(eq).forces)
-
-    done, reached, forces = 0.0, eq, start_forces
+    first = analyse_stability(eq)
+    done, reached, forces = 0.0, eq, tuple(f.normal for f in first.forces)
+    softest = [(0.0, first.condition("positive reduced stiffness").margin)]  # (squeeze, λ)
     while done < max_squeeze * (1 - 1e-12):
         step = min(step, max_squeeze - done)
         problem = build_equilibrium(
@@ -251,20 +259,26 @@ def buckling_squeeze(
             alpha0 + sign * (done + step),
             guess=reached.q,
             wrench=eq.problem.wrench,
-            settings=brief,
+            settings=settings,
         )
-        result, begins = _squeeze_step(problem, cut=True)
+        result, begins = _squeeze_step(problem, cut=True, max_iterations=SQUEEZE_STEP_ITERATIONS)
         located = step <= resolution
-        if not result.converged and not begins and located and not _past_stability(result):
-            # the last, shortest step: solved in full before it is called a failure
-            result, begins = _squeeze_step(replace(problem, settings=settings), cut=True)
-        event = _squeeze_event(g, reached, result, begins)
-        if event is None:
-            done, reached = done + step, result
-            forces = tuple(f.normal for f in analyse_stability(result).forces)
+        if (
+            located and result.status is Status.MAX_ITERATIONS and not _past_stability(result)
+        ):  # the last, shortest step, stopped by the cap: solved longer before it is judged
+            result, begins = _squeeze_step(
+                problem, cut=True, max_iterations=SQUEEZE_CHECK_ITERATIONS
+            )
+        event, st = _squeeze_event(g, reached, result, begins)
+        if event is None and st is not None:
+            done, reached, forces = done + step, result, tuple(f.normal for f in st.forces)
+            softest = [softest[-1], (done, st.condition("positive reduced stiffness").margin)]
             step = min(2.0 * step, max_step)
+            (s0, lam0), (s1, lam1) = softest
+            if 0.0 < lam1 < lam0:  # softening: half the way to the chord's zero
+                step = min(step, max(resolution, 0.5 * lam1 * (s1 - s0) / (lam0 - lam1)))
             continue
-        if not located:
+        if event is None or not located:
             step *= 0.25
             continue
         kind, reason, pairs = event
@@ -283,10 +297,10 @@ def buckling_squeeze(
 
 def _squeeze_event(
     grasp: Any, reached: Equilibrium, result: Equilibrium, begins: bool
-) -> tuple[str, str, tuple[str, ...]] | None:
+) -> tuple[tuple[str, str, tuple[str, ...]] | None, Stability | None]:
     """What ends the grasp of ``reached`` in the step to ``result`` (``begins``: a body pair
     not held enters there): ``(event, physical reason, pairs)``, or ``None`` if the grasp
-    goes on as it was."""
+    goes on as it was; with ``result``'s stability where it was judged."""
     from underact.grasping import _new_contact, _past_stability, physical_causes
 
     bodies = grasp.bodies
@@ -297,20 +311,20 @@ def _squeeze_event(
         gaps = bodies.gaps(grasp.to_pinocchio(result.q))
         met = np.flatnonzero(gaps < -ADD_GAP) if begins else result.problem.bodies
         entering = [int(k) for k in met if bodies.groups[k] not in held]
-        return _body_contact(grasp, entering, reached)
+        return _body_contact(grasp, entering, reached), None
     if not result.converged:
         if _past_stability(result):
-            return "buckling", _BUCKLES, ()
+            return ("buckling", _BUCKLES, ()), None
         causes = physical_causes(grasp, result.q, held=result.problem.bodies)
         return (
             "no equilibrium",
             "no equilibrium holds the pads on the object a squeeze further: "
             + ("; ".join(causes) if causes else _FOLD),
             (),
-        )
+        ), None
     st = analyse_stability(result)
     if not st.condition("positive reduced stiffness").satisfied:
-        return "buckling", _BUCKLES, ()
+        return ("buckling", _BUCKLES, ()), st
     if not st.condition("normal forces push").satisfied:
         let_go = [
             c.pad.name for c, f in zip(grasp.contacts, st.forces, strict=True) if f.normal <= 0.0
@@ -320,15 +334,15 @@ def _squeeze_event(
             f"the pads let go: the normal force at {', '.join(let_go) or 'a pad'} falls to "
             "zero, the fingers no longer press the object (fix: a squeeze short of it)",
             (),
-        )
+        ), st
     if not st.condition("independent constraints").satisfied:
         causes = physical_causes(grasp, result.q, held=result.problem.bodies)
         return (
             "no equilibrium",
             "the hand locks, its constraints dependent: " + ("; ".join(causes) or _FOLD),
             (),
-        )
-    return None
+        ), st
+    return None, st
 
 
 _BUCKLES = (
