@@ -234,3 +234,25 @@ def test_the_report_says_where_the_pinch_fingers_meet(capsys: pytest.CaptureFixt
     assert b["pairs"] == ["f1_distal_link_1 – f2_distal_link_1"]
     assert 0.0 < b["squeeze"] - b["held_to"] <= SQUEEZE_RESOLUTION
     assert len(b["normal_forces"]) == 2 and min(b["normal_forces"]) > 1.0
+
+
+def test_fingertips_pressed_together_let_the_object_go() -> None:
+    """The 20 mm pinch squeezed 2 mm has buckled: one fingertip over the other, pressing it,
+    and the pads pressing the object 1.6 N. Squeezed on, the tendon pulls go into the
+    fingertips' contact and the pads let go within a few µm: the rule reports it where the
+    pads' normal forces along a 5 µm continuation extrapolate to zero."""
+    grasp = underact.Grasp(
+        underact.load_hand("ihy-pinch"), underact.parse_object("cylinder:diameter=20mm"), "rolling"
+    )
+    ig = initial_grasp(grasp)
+    assert ig.gave_way is not None and ig.equilibrium.problem.bodies
+    b = buckling_squeeze(ig.equilibrium, closing=ig.closing)
+    assert b.event == "pads let go" and b.squeeze is not None
+    assert "the pads let go" in b.reason and not any(w in b.reason for w in SOLVER_WORDS)
+    path = fine_continuation(ig.equilibrium, ig.closing, 5e-6, 5e-5)
+    normals = np.array([[f.normal for f in analyse_stability(r).forces] for _, r in path])
+    k = int(np.argmax(normals[:, 0] <= 0.0))  # the first step with the pads pulling
+    assert k >= 2 and np.all(normals[:k] > 0.0)
+    (s0, n0), (s1, n1) = (path[k - 1][0], normals[k - 1, 0]), (path[k][0], normals[k, 0])
+    zero_at = s0 + n0 * (s1 - s0) / (n0 - n1)  # the force falls linearly (66 mN per µm)
+    assert b.held_to - 2e-7 <= zero_at <= b.squeeze + 2e-7

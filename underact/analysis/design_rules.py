@@ -8,8 +8,10 @@ r"""The paper's three design rules (§3.1) turned into numbers (docs/method.md �
    about an instant centre (the four-bar of the paper's Fig. 6). A contact force whose line
    passes near that centre (an "equilibrium point" behind the fingertip, Fig. 7b) invites
    buckling. Reported: the centre, its distance from the line of the contact force, the angle
-   between the force and the direction from the contact to the centre, and the squeeze at
-   which ``Zᵀ S Z`` first loses definiteness, found by continuation in the squeeze.
+   between the force and the direction from the contact to the centre, and how much further
+   the grasp can be squeezed (:func:`buckling_squeeze`): the first squeeze at which ``Zᵀ S Z``
+   loses definiteness, a pad lets go, no equilibrium exists, or a body contact begins (the
+   fingers meet: the grasp is then no longer one by the pads), found by continuation.
 
 The finger's motion with the tendon locked is its compliant response to the contact force:
 ``δθ = Z_f (Z_fᵀ H_f Z_f)⁻¹ Z_fᵀ J_cᵀ F``, with ``H_f = ∇²V + μ∇²a`` on the finger's
@@ -26,7 +28,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from underact.analysis.stability import Stability, analyse_stability
+from underact.analysis.stability import MIN_NORMAL_FORCE, Stability, analyse_stability
 from underact.equilibrium import Equilibrium, Status, build_equilibrium
 
 FloatArray = NDArray[np.float64]
@@ -65,7 +67,8 @@ class DesignRules:
         normal_forces: Normal force at each contact [N].
         passive_force: Rule 2 holds (every normal force > 0).
         centres: Rule 3, per finger (planar hands; empty for spatial ones).
-        buckling: The squeeze continuation: where the grasp is first lost and why.
+        buckling: The squeeze continuation: where the grasp is first lost (or the fingers
+            meet) and why.
         flagged: Pads whose contact force points at the finger's instant centre.
     """
 
@@ -327,7 +330,9 @@ def _squeeze_event(
         return ("buckling", _BUCKLES, ()), st
     if not st.condition("normal forces push").satisfied:
         let_go = [
-            c.pad.name for c, f in zip(grasp.contacts, st.forces, strict=True) if f.normal <= 0.0
+            c.pad.name
+            for c, f in zip(grasp.contacts, st.forces, strict=True)
+            if not f.normal > MIN_NORMAL_FORCE
         ]
         return (
             "pads let go",
