@@ -244,7 +244,7 @@ def buckling_squeeze(
       pad, bodies pressing), the solver's words only in ``solver``.
 
     ``step`` is the first step [m, or rad]. Each step costs a few ms (the iHY pinch on 25 mm:
-    its fingertips located to 1 µm in about 15 steps, 0.05 s).
+    its fingertips located to 1 µm in 12 steps, 0.04 s).
     """
     from underact.grasping import _past_stability, _squeeze_step
 
