@@ -281,6 +281,12 @@ def _print_design_rules(out: Any, d: dict[str, Any]) -> None:
         line = f"stable up to {fmt(b['max_squeeze'], su)} more"
     else:
         line = literal(b["reason"])
+    reached = [
+        f"{literal(m['limit'])} between {fmt(m['after'], su)} and {fmt(m['by'], su)}"
+        for m in b.get("limits_reached", [])
+    ]
+    if reached:
+        line += "; limits reached on the way: " + ", ".join(reached)
     out.print("  squeeze continuation: " + line)
 
 

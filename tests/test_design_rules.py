@@ -142,21 +142,28 @@ def test_the_pinch_squeeze_ends_where_its_fingertips_meet() -> None:
 
 
 def test_a_squeeze_stable_throughout() -> None:
-    """The pads-only pinch (``bodies="ignore"``) stays stable, its pads pushing, for 0.6 mm
-    past its grasp: the rule says so, as a continuation in 0.1 mm steps finds."""
+    """The pads-only pinch (``bodies="ignore"``) stays stable, its pads pushing, for 1.2 mm past
+    its grasp, as a continuation in 0.1 mm steps finds; on the way its distal flexures close
+    onto their upper stops (which then take the load), where that continuation finds them
+    reached."""
     grasp = pinch("ihy-pinch")
     ig = initial_grasp(grasp)
-    b = buckling_squeeze(ig.equilibrium, max_squeeze=0.0006, closing=ig.closing)
+    b = buckling_squeeze(ig.equilibrium, max_squeeze=0.0012, closing=ig.closing)
     assert b.squeeze is None and b.event is None and b.reason == "stable throughout"
-    assert b.held_to == pytest.approx(0.0006)
-    path = fine_continuation(ig.equilibrium, ig.closing, 1e-4, 0.0006)
-    assert len(path) == 6
+    assert b.held_to == pytest.approx(0.0012)
+    path = fine_continuation(ig.equilibrium, ig.closing, 1e-4, 0.0012)
+    assert len(path) == 12
     for _, r in path:
         st = analyse_stability(r)
         assert st.stable and all(f.normal > 1.0 for f in st.forces)
     np.testing.assert_allclose(
         b.normal_forces, [f.normal for f in analyse_stability(path[-1][1]).forces], rtol=1e-6
     )
+    assert not ig.equilibrium.active_limits
+    assert [label for label, _, _ in b.limits] == ["f1_distal.mode1 upper", "f2_distal.mode1 upper"]
+    first = next(s for s, r in path if "f1_distal.mode1 upper" in r.active_limits.labels)
+    for _, after, by in b.limits:  # both brackets hold the fine path's first step with it
+        assert after < first and by > first - 1e-4
 
 
 def test_fingertips_pressed_together_buckle_where_the_reduced_stiffness_reaches_zero() -> None:

@@ -197,6 +197,10 @@ class BucklingSearch:
         pairs: The body pairs that meet (``event == "body contact"``), by label.
         solver: For ``no equilibrium``: the solver's status and reason at the failed solve (a
             secondary detail; ``reason`` gives the physical cause), else ``None``.
+        limits: The limits (a joint's stop, a pad's end: :attr:`Equilibrium.active_limits`'
+            labels) that became active on the way, not at the start, each with the last
+            squeeze without it and the first with it [m, or rad]: the steps' ends, not located
+            (squeezed on, the stop or the pad's end takes the load and the grasp goes on).
     """
 
     squeeze: float | None
@@ -207,6 +211,7 @@ class BucklingSearch:
     normal_forces: tuple[float, ...] = ()
     pairs: tuple[str, ...] = ()
     solver: str | None = None
+    limits: tuple[tuple[str, float, float], ...] = ()
 
 
 def buckling_squeeze(
@@ -255,6 +260,7 @@ def buckling_squeeze(
     first = analyse_stability(eq)
     done, reached, forces = 0.0, eq, tuple(f.normal for f in first.forces)
     softest = [(0.0, first.condition("positive reduced stiffness").margin)]  # (squeeze, λ)
+    limits: dict[str, tuple[float, float]] = {}  # label: (last squeeze without, first with)
     while done < max_squeeze * (1 - 1e-12):
         step = min(step, max_squeeze - done)
         problem = build_equilibrium(
@@ -274,6 +280,8 @@ def buckling_squeeze(
             )
         event, st = _squeeze_event(g, reached, result, begins)
         if event is None and st is not None:
+            for label in set(result.active_limits.labels) - set(eq.active_limits.labels):
+                limits.setdefault(label, (done, done + step))
             done, reached, forces = done + step, result, tuple(f.normal for f in st.forces)
             softest = [softest[-1], (done, st.condition("positive reduced stiffness").margin)]
             step = min(2.0 * step, max_step)
@@ -294,8 +302,16 @@ def buckling_squeeze(
             forces,
             pairs,
             None if kind != "no equilibrium" else f"{result.status}: {result.reason}",
+            _reached(limits),
         )
-    return BucklingSearch(None, "stable throughout", max_squeeze, None, done, forces)
+    return BucklingSearch(
+        None, "stable throughout", max_squeeze, None, done, forces, limits=_reached(limits)
+    )
+
+
+def _reached(limits: dict[str, tuple[float, float]]) -> tuple[tuple[str, float, float], ...]:
+    """The limits reached on the way, in the order they were reached."""
+    return tuple(sorted(((k, *v) for k, v in limits.items()), key=lambda x: (x[1], x[0])))
 
 
 def _squeeze_event(
