@@ -337,7 +337,7 @@ def _squeeze_event(
         causes = physical_causes(grasp, result.q, held=result.problem.bodies)
         return (
             "no equilibrium",
-            "no equilibrium holds the pads on the object a squeeze further: "
+            "beyond it no equilibrium holds the pads on the object, because "
             + ("; ".join(causes) if causes else _FOLD),
             (),
         ), None
@@ -352,29 +352,29 @@ def _squeeze_event(
         ]
         return (
             "pads let go",
-            f"the pads let go: the normal force at {', '.join(let_go) or 'a pad'} falls to "
-            "zero, the fingers no longer press the object (fix: a squeeze short of it)",
+            f"the pads let go, the normal force at {', '.join(let_go) or 'a pad'} falling to "
+            "zero: the fingers no longer press the object (fix: a squeeze short of it)",
             (),
         ), st
     if not st.condition("independent constraints").satisfied:
         causes = physical_causes(grasp, result.q, held=result.problem.bodies)
         return (
             "no equilibrium",
-            "the hand locks, its constraints dependent: " + ("; ".join(causes) or _FOLD),
+            "the hand locks, its constraints dependent, because " + ("; ".join(causes) or _FOLD),
             (),
         ), st
     return None, st
 
 
 _BUCKLES = (
-    "the grasp buckles: the smallest eigenvalue of its reduced stiffness Zᵀ S Z falls to zero, "
-    "and the object gives way along the softest mode (fix: a squeeze short of it, or contact "
+    "the grasp buckles, the smallest eigenvalue of its reduced stiffness Zᵀ S Z falling to "
+    "zero: the object gives way along the softest mode (fix: a squeeze short of it, or contact "
     "forces that point farther from the fingers' instant centres, rule 3)"
 )
 
 _FOLD = (
-    "the equilibrium path folds back, so the tendons cannot close the hand further with "
-    "the pads on the object (fix: a squeeze short of it)"
+    "the equilibrium path folds back: the tendons cannot close the hand further with the "
+    "pads on the object (fix: a squeeze short of it)"
 )
 
 
