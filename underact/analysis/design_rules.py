@@ -278,7 +278,7 @@ def buckling_squeeze(
             result, begins = _squeeze_step(
                 problem, cut=True, max_iterations=SQUEEZE_CHECK_ITERATIONS
             )
-        event, st = _squeeze_event(g, reached, result, begins)
+        event, st = _squeeze_event(g, reached, forces, result, begins)
         if event is None and st is not None:
             for label in set(result.active_limits.labels) - set(eq.active_limits.labels):
                 limits.setdefault(label, (done, done + step))
@@ -315,11 +315,16 @@ def _reached(limits: dict[str, tuple[float, float]]) -> tuple[tuple[str, float, 
 
 
 def _squeeze_event(
-    grasp: Any, reached: Equilibrium, result: Equilibrium, begins: bool
+    grasp: Any,
+    reached: Equilibrium,
+    forces: tuple[float, ...],
+    result: Equilibrium,
+    begins: bool,
 ) -> tuple[tuple[str, str, tuple[str, ...]] | None, Stability | None]:
-    """What ends the grasp of ``reached`` in the step to ``result`` (``begins``: a body pair
-    not held enters there): ``(event, physical reason, pairs)``, or ``None`` if the grasp
-    goes on as it was; with ``result``'s stability where it was judged."""
+    """What ends the grasp of ``reached`` (its pads' normal forces ``forces`` [N]) in the step
+    to ``result`` (``begins``: a body pair not held enters there): ``(event, physical reason,
+    pairs)``, or ``None`` if the grasp goes on as it was; with ``result``'s stability where it
+    was judged."""
     from underact.grasping import _new_contact, _past_stability, physical_causes
 
     bodies = grasp.bodies
@@ -330,7 +335,7 @@ def _squeeze_event(
         gaps = bodies.gaps(grasp.to_pinocchio(result.q))
         met = np.flatnonzero(gaps < -ADD_GAP) if begins else result.problem.bodies
         entering = [int(k) for k in met if bodies.groups[k] not in held]
-        return _body_contact(grasp, entering, reached), None
+        return _body_contact(grasp, entering, forces), None
     if not result.converged:
         if _past_stability(result):
             return ("buckling", _BUCKLES, ()), None
@@ -379,25 +384,36 @@ _FOLD = (
 
 
 def _body_contact(
-    grasp: Any, entering: list[int], reached: Equilibrium
+    grasp: Any, entering: list[int], forces: tuple[float, ...]
 ) -> tuple[str, str, tuple[str, ...]]:
-    """The event of body pairs ``entering`` (indices of :attr:`Grasp.bodies`' pairs) after
-    the grasp ``reached``: the bodies named, the pads' forces before it, what follows."""
+    """The event of body pairs ``entering`` (indices of :attr:`Grasp.bodies`' pairs) after a
+    grasp whose pads pressed with normal forces ``forces`` [N]: the bodies named, the pads'
+    forces, what follows."""
     bodies = grasp.bodies
     pairs = tuple(dict.fromkeys(bodies.pairs[k].label for k in entering))
     kinds = {bodies.pairs[k].kind for k in entering}
-    forces = ", ".join(f"{f.normal:.3g} N" for f in analyse_stability(reached).forces)
+    pressing = ", ".join(f"{f:.3g} N" for f in forces)
     where = ", ".join(pairs) or "two bodies"
     if kinds == {"object"}:
         what = (
             f"the object meets a hand body off its pads ({where}), the pads pressing "
-            f"{forces} just before; squeezed further, the object rests on that body too"
+            f"{pressing} just before; squeezed further, the object rests on that body too"
         )
     else:
+        palm = grasp.hand.description.root_link
+        on_palm = any(
+            palm in (bodies.pairs[k].link_a, bodies.pairs[k].link_b)
+            for k in entering
+            if bodies.pairs[k].kind == "hand"
+        )
+        who, pressed = (
+            ("a finger meets the palm", "the finger on the palm")
+            if on_palm
+            else ("the fingers meet", "the fingers on each other")
+        )
         what = (
-            f"the fingers meet ({where}), the pads pressing {forces} just before; squeezed "
-            "further, the tendons press the fingers on each other instead of the pads on the "
-            "object"
+            f"{who} ({where}), the pads pressing {pressing} just before; squeezed further, "
+            f"the tendons press {pressed} instead of the pads on the object"
         )
     return (
         "body contact",
