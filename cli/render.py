@@ -275,18 +275,14 @@ def _print_design_rules(out: Any, d: dict[str, Any]) -> None:
     b = r["buckling"]
     su = d["initial_grasp"].get("squeeze_unit", L)
     if b["squeeze"] is not None:
-        ends = "precision grasp ends" if b.get("event") == "body contact" else "grasp lost"
+        ends = {"body contact": "precision grasp ends", "limit": "a limit is reached"}.get(
+            b.get("event"), "grasp lost"
+        )
         line = f"{ends} {fmt(b['squeeze'], su)} past the initial squeeze: {literal(b['reason'])}"
     elif b["reason"] == "stable throughout":
         line = f"stable up to {fmt(b['max_squeeze'], su)} more"
     else:
         line = literal(b["reason"])
-    reached = [
-        f"{literal(m['limit'])} between {fmt(m['after'], su)} and {fmt(m['by'], su)}"
-        for m in b.get("limits_reached", [])
-    ]
-    if reached:
-        line += "; limits reached on the way: " + ", ".join(reached)
     out.print("  squeeze continuation: " + line)
 
 

@@ -142,28 +142,40 @@ def test_the_pinch_squeeze_ends_where_its_fingertips_meet() -> None:
 
 
 def test_a_squeeze_stable_throughout() -> None:
-    """The pads-only pinch (``bodies="ignore"``) stays stable, its pads pushing, for 1.2 mm past
-    its grasp, as a continuation in 0.1 mm steps finds; on the way its distal flexures close
-    onto their upper stops (which then take the load), where that continuation finds them
-    reached."""
+    """The pads-only pinch (``bodies="ignore"``) stays stable, its pads pushing and no limit
+    reached, for 0.6 mm past its grasp: the rule says so, as a continuation in 0.1 mm steps
+    finds."""
     grasp = pinch("ihy-pinch")
     ig = initial_grasp(grasp)
-    b = buckling_squeeze(ig.equilibrium, max_squeeze=0.0012, closing=ig.closing)
+    b = buckling_squeeze(ig.equilibrium, max_squeeze=0.0006, closing=ig.closing)
     assert b.squeeze is None and b.event is None and b.reason == "stable throughout"
-    assert b.held_to == pytest.approx(0.0012)
-    path = fine_continuation(ig.equilibrium, ig.closing, 1e-4, 0.0012)
-    assert len(path) == 12
+    assert b.held_to == pytest.approx(0.0006) and b.limits == () and b.pairs == ()
+    path = fine_continuation(ig.equilibrium, ig.closing, 1e-4, 0.0006)
+    assert len(path) == 6
     for _, r in path:
         st = analyse_stability(r)
-        assert st.stable and all(f.normal > 1.0 for f in st.forces)
+        assert st.stable and all(f.normal > 1.0 for f in st.forces) and not r.active_limits
     np.testing.assert_allclose(
         b.normal_forces, [f.normal for f in analyse_stability(path[-1][1]).forces], rtol=1e-6
     )
-    assert not ig.equilibrium.active_limits
-    assert [label for label, _, _ in b.limits] == ["f1_distal.mode1 upper", "f2_distal.mode1 upper"]
-    first = next(s for s, r in path if "f1_distal.mode1 upper" in r.active_limits.labels)
-    for _, after, by in b.limits:  # both brackets hold the fine path's first step with it
-        assert after < first and by > first - 1e-4
+
+
+def test_a_flexure_closing_onto_its_stop_is_the_event() -> None:
+    """Squeezed on, the pads-only pinch's distal flexures close onto their upper stops (the
+    map's judge rejects such a node as ``limit``): the rule reports that limit, naming the
+    joints and the fix, where a continuation in 20 µm steps first has them on their stops."""
+    grasp = pinch("ihy-pinch")
+    ig = initial_grasp(grasp)
+    b = buckling_squeeze(ig.equilibrium, max_squeeze=0.002, closing=ig.closing)
+    assert b.event == "limit" and b.squeeze is not None
+    assert b.limits == ("f1_distal.mode1 upper", "f2_distal.mode1 upper")
+    assert "joint 'f1_distal.mode1' is on its upper stop" in b.reason and "fix:" in b.reason
+    assert not any(word in b.reason for word in SOLVER_WORDS)
+    step = 2e-5
+    path = fine_continuation(ig.equilibrium, ig.closing, step, b.squeeze + 2 * step)
+    first = next(s for s, r in path if r.active_limits)
+    assert set(next(r for s, r in path if s == first).active_limits.labels) == set(b.limits)
+    assert first - step <= b.held_to and b.squeeze <= first + 1e-9
 
 
 def test_fingertips_pressed_together_buckle_where_the_reduced_stiffness_reaches_zero() -> None:

@@ -261,14 +261,7 @@ class Report:
                     "normal_forces": [conv(n, "N") for n in r.buckling.normal_forces],
                     "pairs": list(r.buckling.pairs),
                     "solver": r.buckling.solver,
-                    "limits_reached": [
-                        {
-                            "limit": label,
-                            "after": conv(after, squeeze_unit),
-                            "by": conv(by, squeeze_unit),
-                        }
-                        for label, after, by in r.buckling.limits
-                    ],
+                    "limits": list(r.buckling.limits),
                     "max_squeeze": conv(r.buckling.max_squeeze, squeeze_unit),
                 },
                 "flagged": list(r.flagged),

@@ -10,8 +10,9 @@ r"""The paper's three design rules (§3.1) turned into numbers (docs/method.md �
    buckling. Reported: the centre, its distance from the line of the contact force, the angle
    between the force and the direction from the contact to the centre, and how much further
    the grasp can be squeezed (:func:`buckling_squeeze`): the first squeeze at which ``Zᵀ S Z``
-   loses definiteness, a pad lets go, no equilibrium exists, or a body contact begins (the
-   fingers meet: the grasp is then no longer one by the pads), found by continuation.
+   loses definiteness, a pad lets go, no equilibrium exists, a joint reaches its stop or a
+   contact its pad's end, or a body contact begins (the fingers meet: the grasp is then no
+   longer one by the pads), found by continuation.
 
 The finger's motion with the tendon locked is its compliant response to the contact force:
 ``δθ = Z_f (Z_fᵀ H_f Z_f)⁻¹ Z_fᵀ J_cᵀ F``, with ``H_f = ∇²V + μ∇²a`` on the finger's
@@ -159,9 +160,10 @@ def instant_centres(
 
 
 #: What ends the squeeze continuation (:attr:`BucklingSearch.event`): a body contact begins
-#: (fingers that meet, a finger on the palm, the object on a link off its pads), the grasp
-#: buckles, a pad lets go, or no equilibrium exists further on.
-SQUEEZE_EVENTS = ("body contact", "buckling", "pads let go", "no equilibrium")
+#: (fingers that meet, a finger on the palm, the object on a link off its pads), a limit is
+#: reached (a joint on its stop, a contact at the end of its pad), the grasp buckles, a pad
+#: lets go, or no equilibrium exists further on.
+SQUEEZE_EVENTS = ("body contact", "limit", "buckling", "pads let go", "no equilibrium")
 
 #: Resolution [m, or rad for angle inputs] to which the squeeze continuation locates its event.
 SQUEEZE_RESOLUTION = 1e-6
@@ -192,15 +194,14 @@ class BucklingSearch:
         max_squeeze: Largest extra squeeze tried [m, or rad].
         event: What happened (one of :data:`SQUEEZE_EVENTS`), ``None`` if nothing did.
         held_to: The largest extra squeeze at which the grasp was still as it started: stable,
-            every pad pushing, no body contact beyond those it started with [m, or rad].
+            every pad pushing, no body contact or limit beyond those it started with [m, or
+            rad].
         normal_forces: Each pad's normal force at ``held_to`` [N].
         pairs: The body pairs that meet (``event == "body contact"``), by label.
         solver: For ``no equilibrium``: the solver's status and reason at the failed solve (a
             secondary detail; ``reason`` gives the physical cause), else ``None``.
-        limits: The limits (a joint's stop, a pad's end: :attr:`Equilibrium.active_limits`'
-            labels) that became active on the way, not at the start, each with the last
-            squeeze without it and the first with it [m, or rad]: the steps' ends, not located
-            (squeezed on, the stop or the pad's end takes the load and the grasp goes on).
+        limits: The limits reached (``event == "limit"``), by the labels of
+            :attr:`Equilibrium.active_limits` (``f1_distal upper``, ``f1_pad.s upper``).
     """
 
     squeeze: float | None
@@ -211,7 +212,7 @@ class BucklingSearch:
     normal_forces: tuple[float, ...] = ()
     pairs: tuple[str, ...] = ()
     solver: str | None = None
-    limits: tuple[tuple[str, float, float], ...] = ()
+    limits: tuple[str, ...] = ()
 
 
 def buckling_squeeze(
@@ -229,9 +230,9 @@ def buckling_squeeze(
     tendon, :func:`~underact.grasping.closing_directions`; default: shortened), each step's
     equilibrium warm-started from the last one and given :data:`SQUEEZE_STEP_ITERATIONS` SQP
     iterations. A step that converges with the grasp as it was (stable, every pad pushing,
-    no new body contact) is taken and the next one doubled, up to ``max_step`` and, while the
-    smallest eigenvalue ``λ`` of ``Zᵀ S Z`` falls, to half the distance to where the chord of
-    the last two ``λ`` reaches zero (past that zero a step lands on the unstable branch, a
+    no new body contact or limit) is taken and the next one doubled, up to ``max_step`` and,
+    while the smallest eigenvalue ``λ`` of ``Zᵀ S Z`` falls, to half the distance to where the
+    chord of the last two ``λ`` reaches zero (past that zero a step lands on the unstable branch, a
     saddle on which SQP iterations cost tens of ms each). Any other step is cut to a quarter,
     until it is no longer than ``resolution``: there the event is located, and that step's
     outcome names it (:data:`SQUEEZE_EVENTS`):
@@ -240,6 +241,10 @@ def buckling_squeeze(
       there: :func:`~underact.grasping._squeeze_step`, ``stop_entering``). Squeezed further,
       the tendons press the fingers on each other (or the object on a link off its pads): a
       grasp by the pads no longer, which is where the continuation stops.
+    - **limit**: a limit not active at the last step becomes active: a joint on its stop, a
+      contact at the end of its pad (:attr:`Equilibrium.active_limits`; the map's judge
+      rejects such a node as ``limit`` too). Squeezed further, the tendons press the joint onto
+      its stop, or the object rolls over the pad's end; the reason names them with their fixes.
     - **buckling**: ``Zᵀ S Z`` loses definiteness, at a solution or at an iterate on the
       constraints past it (the unstable symmetric branch, where the SQP is not left to run).
     - **pads let go**: a pad's normal force stops pushing.
@@ -260,7 +265,6 @@ def buckling_squeeze(
     first = analyse_stability(eq)
     done, reached, forces = 0.0, eq, tuple(f.normal for f in first.forces)
     softest = [(0.0, first.condition("positive reduced stiffness").margin)]  # (squeeze, λ)
-    limits: dict[str, tuple[float, float]] = {}  # label: (last squeeze without, first with)
     while done < max_squeeze * (1 - 1e-12):
         step = min(step, max_squeeze - done)
         problem = build_equilibrium(
@@ -280,8 +284,6 @@ def buckling_squeeze(
             )
         event, st = _squeeze_event(g, reached, forces, result, begins)
         if event is None and st is not None:
-            for label in set(result.active_limits.labels) - set(eq.active_limits.labels):
-                limits.setdefault(label, (done, done + step))
             done, reached, forces = done + step, result, tuple(f.normal for f in st.forces)
             softest = [softest[-1], (done, st.condition("positive reduced stiffness").margin)]
             step = min(2.0 * step, max_step)
@@ -292,7 +294,7 @@ def buckling_squeeze(
         if event is None or not located:
             step *= 0.25
             continue
-        kind, reason, pairs = event
+        kind, reason, names = event
         return BucklingSearch(
             done + step,
             reason,
@@ -300,18 +302,11 @@ def buckling_squeeze(
             kind,
             done,
             forces,
-            pairs,
+            names if kind == "body contact" else (),
             None if kind != "no equilibrium" else f"{result.status}: {result.reason}",
-            _reached(limits),
+            names if kind == "limit" else (),
         )
-    return BucklingSearch(
-        None, "stable throughout", max_squeeze, None, done, forces, limits=_reached(limits)
-    )
-
-
-def _reached(limits: dict[str, tuple[float, float]]) -> tuple[tuple[str, float, float], ...]:
-    """The limits reached on the way, in the order they were reached."""
-    return tuple(sorted(((k, *v) for k, v in limits.items()), key=lambda x: (x[1], x[0])))
+    return BucklingSearch(None, "stable throughout", max_squeeze, None, done, forces)
 
 
 def _squeeze_event(
@@ -361,6 +356,9 @@ def _squeeze_event(
             "zero: the fingers no longer press the object (fix: a squeeze short of it)",
             (),
         ), st
+    reached_limits = set(result.active_limits.labels) - set(reached.active_limits.labels)
+    if reached_limits:
+        return _limit(grasp, result, sorted(reached_limits)), st
     if not st.condition("independent constraints").satisfied:
         causes = physical_causes(grasp, result.q, held=result.problem.bodies)
         return (
@@ -419,6 +417,34 @@ def _body_contact(
         "body contact",
         what + " (fix: a squeeze short of it, or more clearance between those bodies)",
         pairs,
+    )
+
+
+def _limit(grasp: Any, result: Equilibrium, labels: list[str]) -> tuple[str, str, tuple[str, ...]]:
+    """The event of limits ``labels`` (:attr:`Equilibrium.active_limits`' labels) reached at
+    ``result``: the joints on their stops and the contacts at their pads' ends, with fixes."""
+    from underact.analysis.diagnosis import contacts_at_pad_ends, joints_at_stops
+
+    stops = [
+        j.message() for j in joints_at_stops(grasp, result.q) if f"{j.label} {j.side}" in labels
+    ]
+    ends = [
+        c.message()
+        for c in contacts_at_pad_ends(grasp, result.q)
+        if any(label.startswith(f"{c.pad}.") for label in labels)
+    ]
+    what = "; ".join(stops + ends) or f"the limits {', '.join(labels)} are reached"
+    then = []
+    if stops:
+        then.append(
+            "the tendons press the joints onto their stops rather than the pads onto the object"
+        )
+    if ends:
+        then.append("the object rolls over the pads' ends")
+    return (
+        "limit",
+        what + "; squeezed further, " + (" and ".join(then) or "the limits take the load"),
+        tuple(labels),
     )
 
 
