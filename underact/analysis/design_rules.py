@@ -8,8 +8,11 @@ r"""The paper's three design rules (§3.1) turned into numbers (docs/method.md �
    about an instant centre (the four-bar of the paper's Fig. 6). A contact force whose line
    passes near that centre (an "equilibrium point" behind the fingertip, Fig. 7b) invites
    buckling. Reported: the centre, its distance from the line of the contact force, the angle
-   between the force and the direction from the contact to the centre, and the squeeze at
-   which ``Zᵀ S Z`` first loses definiteness, found by continuation in the squeeze.
+   between the force and the direction from the contact to the centre, and how much further
+   the grasp can be squeezed (:func:`buckling_squeeze`): the first squeeze at which ``Zᵀ S Z``
+   loses definiteness, a pad lets go, no equilibrium exists, a joint reaches its stop or a
+   contact its pad's end, or a body contact begins (the fingers meet: the grasp is then no
+   longer one by the pads), found by continuation.
 
 The finger's motion with the tendon locked is its compliant response to the contact force:
 ``δθ = Z_f (Z_fᵀ H_f Z_f)⁻¹ Z_fᵀ J_cᵀ F``, with ``H_f = ∇²V + μ∇²a`` on the finger's
@@ -19,15 +22,15 @@ four-bar motion, for a flexure finger the motion the force actually excites.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from underact.analysis.stability import Stability, analyse_stability
-from underact.equilibrium import Equilibrium, build_equilibrium, solve_equilibrium
+from underact.analysis.stability import MIN_NORMAL_FORCE, Stability, analyse_stability
+from underact.equilibrium import Equilibrium, Status, build_equilibrium
 
 FloatArray = NDArray[np.float64]
 
@@ -65,7 +68,8 @@ class DesignRules:
         normal_forces: Normal force at each contact [N].
         passive_force: Rule 2 holds (every normal force > 0).
         centres: Rule 3, per finger (planar hands; empty for spatial ones).
-        buckling: The squeeze continuation: where the grasp is first lost and why.
+        buckling: The squeeze continuation: where the grasp is first lost (or the fingers
+            meet) and why.
         flagged: Pads whose contact force points at the finger's instant centre.
     """
 
@@ -155,74 +159,293 @@ def instant_centres(
     return tuple(out)
 
 
+#: What ends the squeeze continuation (:attr:`BucklingSearch.event`): a body contact begins
+#: (fingers that meet, a finger on the palm, the object on a link off its pads), a limit is
+#: reached (a joint on its stop, a contact at the end of its pad), the grasp buckles, a pad
+#: lets go, or no equilibrium exists further on.
+SQUEEZE_EVENTS = ("body contact", "limit", "buckling", "pads let go", "no equilibrium")
+
+#: Resolution [m, or rad for angle inputs] to which the squeeze continuation locates its event.
+SQUEEZE_RESOLUTION = 1e-6
+
+#: SQP iterations a squeeze step of the design rules' continuation gets before it is cut:
+#: warm-started steps of a fraction of a millimetre converge in 2 or 3 (the iHY pinch on
+#: 25 mm: 2 for steps of 0.1 mm); a step that needs more is past an event or too long, and a
+#: shorter one is cheaper than the full solve (past the fingertips meeting, 40 to 90
+#: iterations and 0.4 to 1.4 s that end in ProxSuite's iteration limit).
+SQUEEZE_STEP_ITERATIONS = 6
+
+#: SQP iterations of the last, shortest step when :data:`SQUEEZE_STEP_ITERATIONS` did not
+#: settle it, before it is called a failure (past the pin-jointed pinch's distal stop with
+#: ``bodies="ignore"`` the solve runs 45 iterations, 1.3 s, to fail in its line search).
+SQUEEZE_CHECK_ITERATIONS = 25
+
+
 @dataclass(frozen=True)
 class BucklingSearch:
-    """Result of the squeeze continuation.
+    """Result of the squeeze continuation (:func:`buckling_squeeze`).
 
     Attributes:
-        squeeze: Extra squeeze [m] at which the grasp is first lost, ``None`` if never up to
-            ``max_squeeze``.
-        reason: What was lost there: ``positive reduced stiffness`` (buckling), ``normal
-            forces push``, or the solver's status (e.g. ``qp_failed``: the tendons cannot be
-            pulled further within the joint limits).
-        max_squeeze: Largest extra squeeze tried [m].
+        squeeze: Extra squeeze past the initial grasp [m, or rad for angle inputs] at which
+            the grasp is first lost or stops being a grasp by the pads (to
+            :data:`SQUEEZE_RESOLUTION`), ``None`` if never up to ``max_squeeze``.
+        reason: The physical cause there and its fix, one sentence (``stable throughout``
+            when ``squeeze`` is ``None``).
+        max_squeeze: Largest extra squeeze tried [m, or rad].
+        event: What happened (one of :data:`SQUEEZE_EVENTS`), ``None`` if nothing did.
+        held_to: The largest extra squeeze at which the grasp was still as it started: stable,
+            every pad pushing, no body contact or limit beyond those it started with [m, or
+            rad].
+        normal_forces: Each pad's normal force at ``held_to`` [N].
+        pairs: The body pairs that meet (``event == "body contact"``), by label.
+        solver: For ``no equilibrium``: the solver's status and reason at the failed solve (a
+            secondary detail; ``reason`` gives the physical cause), else ``None``.
+        limits: The limits reached (``event == "limit"``), by the labels of
+            :attr:`Equilibrium.active_limits` (``f1_distal upper``, ``f1_pad.s upper``).
     """
 
     squeeze: float | None
     reason: str
     max_squeeze: float
+    event: str | None = None
+    held_to: float = 0.0
+    normal_forces: tuple[float, ...] = ()
+    pairs: tuple[str, ...] = ()
+    solver: str | None = None
+    limits: tuple[str, ...] = ()
 
 
 def buckling_squeeze(
     eq: Equilibrium,
     *,
-    step: float = 0.002,
+    step: float = 1e-5,
+    max_step: float = 0.002,
     max_squeeze: float = 0.01,
-    bisections: int = 5,
+    resolution: float = SQUEEZE_RESOLUTION,
     closing: FloatArray | None = None,
 ) -> BucklingSearch:
-    """Extra squeeze beyond ``eq`` at which the grasp first loses stability.
+    """Extra squeeze beyond ``eq`` at which the grasp is first lost, and why.
 
     Continuation: every tendon is moved the way that closes the hand (``closing``, ±1 per
-    tendon, :func:`~underact.grasping.closing_directions`; default: shortened) in steps of
-    ``step``, each equilibrium warm-started from the last; the first step that is unstable (or
-    fails to solve) is bisected.
+    tendon, :func:`~underact.grasping.closing_directions`; default: shortened), each step's
+    equilibrium warm-started from the last one and given :data:`SQUEEZE_STEP_ITERATIONS` SQP
+    iterations. A step that converges with the grasp as it was (stable, every pad pushing,
+    no new body contact or limit) is taken and the next one doubled, up to ``max_step`` and,
+    while the smallest eigenvalue ``λ`` of ``Zᵀ S Z`` falls, to half the distance to where the
+    chord of the last two ``λ`` reaches zero (past that zero a step lands on the unstable branch, a
+    saddle on which SQP iterations cost tens of ms each). Any other step is cut to a quarter,
+    until it is no longer than ``resolution``: there the event is located, and that step's
+    outcome names it (:data:`SQUEEZE_EVENTS`):
+
+    - **body contact**: a pair of bodies not held at ``eq`` enters (the step's solve stops
+      there: :func:`~underact.grasping._squeeze_step`, ``stop_entering``). Squeezed further,
+      the tendons press the fingers on each other (or the object on a link off its pads): a
+      grasp by the pads no longer, which is where the continuation stops.
+    - **limit**: a limit not active at the last step becomes active: a joint on its stop, a
+      contact at the end of its pad (:attr:`Equilibrium.active_limits`; the map's judge
+      rejects such a node as ``limit`` too). Squeezed further, the tendons press the joint onto
+      its stop, or the object rolls over the pad's end; the reason names them with their fixes.
+    - **buckling**: ``Zᵀ S Z`` loses definiteness, at a solution or at an iterate on the
+      constraints past it (the unstable symmetric branch, where the SQP is not left to run).
+    - **pads let go**: a pad's normal force stops pushing.
+    - **no equilibrium**: the step, given :data:`SQUEEZE_CHECK_ITERATIONS`, still fails, or
+      its constraints become dependent; the reason is the physical cause at its last iterate
+      (:func:`~underact.grasping.physical_causes`: a joint on its stop, a contact off its
+      pad, bodies pressing), the solver's words only in ``solver``.
+
+    ``step`` is the first step [m, or rad]. Each step costs a few ms (the iHY pinch on 25 mm:
+    its fingertips located to 1 µm in 12 steps, 0.04 s).
     """
+    from underact.grasping import _past_stability, _squeeze_step
+
     g = eq.problem.grasp
     alpha0 = eq.problem.alpha
-    sign = -np.ones(alpha0.size) if closing is None or not len(closing) else closing
-    settings = replace(eq.settings, max_iterations=min(eq.settings.max_iterations, 25))
-
-    def check(delta: float, guess: FloatArray) -> tuple[str | None, FloatArray]:
+    sign = -np.ones(alpha0.size) if closing is None or not len(closing) else np.asarray(closing)
+    settings = eq.settings
+    first = analyse_stability(eq)
+    done, reached, forces = 0.0, eq, tuple(f.normal for f in first.forces)
+    softest = [(0.0, first.condition("positive reduced stiffness").margin)]  # (squeeze, λ)
+    while done < max_squeeze * (1 - 1e-12):
+        step = min(step, max_squeeze - done)
         problem = build_equilibrium(
-            g, alpha0 + sign * delta, guess=guess, wrench=eq.problem.wrench, settings=settings
+            g,
+            alpha0 + sign * (done + step),
+            guess=reached.q,
+            wrench=eq.problem.wrench,
+            settings=settings,
         )
-        result = solve_equilibrium(problem)
-        if not result.converged:
-            return f"no equilibrium ({result.status}: {result.reason})", guess
-        st = analyse_stability(result)
-        for name in ("positive reduced stiffness", "normal forces push", "independent constraints"):
-            if not st.condition(name).satisfied:
-                return name, result.q
-        return None, result.q
+        result, begins = _squeeze_step(problem, cut=True, max_iterations=SQUEEZE_STEP_ITERATIONS)
+        located = step <= resolution
+        if (
+            located and result.status is Status.MAX_ITERATIONS and not _past_stability(result)
+        ):  # the last, shortest step, stopped by the cap: solved longer before it is judged
+            result, begins = _squeeze_step(
+                problem, cut=True, max_iterations=SQUEEZE_CHECK_ITERATIONS
+            )
+        event, st = _squeeze_event(g, reached, forces, result, begins)
+        if event is None and st is not None:
+            done, reached, forces = done + step, result, tuple(f.normal for f in st.forces)
+            softest = [softest[-1], (done, st.condition("positive reduced stiffness").margin)]
+            step = min(2.0 * step, max_step)
+            (s0, lam0), (s1, lam1) = softest
+            if 0.0 < lam1 < lam0:  # softening: half the way to the chord's zero
+                step = min(step, max(resolution, 0.5 * lam1 * (s1 - s0) / (lam0 - lam1)))
+            continue
+        if event is None or not located:
+            step *= 0.25
+            continue
+        kind, reason, names = event
+        return BucklingSearch(
+            done + step,
+            reason,
+            max_squeeze,
+            kind,
+            done,
+            forces,
+            names if kind == "body contact" else (),
+            None if kind != "no equilibrium" else f"{result.status}: {result.reason}",
+            names if kind == "limit" else (),
+        )
+    return BucklingSearch(None, "stable throughout", max_squeeze, None, done, forces)
 
-    good, guess = 0.0, eq.q
-    delta = step
-    while delta <= max_squeeze + 1e-15:
-        lost, q = check(delta, guess)
-        if lost is not None:
-            lo, hi, reason = good, delta, lost
-            for _ in range(bisections):
-                mid = 0.5 * (lo + hi)
-                lost_mid, q_mid = check(mid, guess)
-                if lost_mid is None:
-                    lo, guess = mid, q_mid
-                else:
-                    hi, reason = mid, lost_mid
-            return BucklingSearch(hi, reason, max_squeeze)
-        good, guess = delta, q
-        delta += step
-    return BucklingSearch(None, "stable throughout", max_squeeze)
+
+def _squeeze_event(
+    grasp: Any,
+    reached: Equilibrium,
+    forces: tuple[float, ...],
+    result: Equilibrium,
+    begins: bool,
+) -> tuple[tuple[str, str, tuple[str, ...]] | None, Stability | None]:
+    """What ends the grasp of ``reached`` (its pads' normal forces ``forces`` [N]) in the step
+    to ``result`` (``begins``: a body pair not held enters there): ``(event, physical reason,
+    pairs)``, or ``None`` if the grasp goes on as it was; with ``result``'s stability where it
+    was judged."""
+    from underact.grasping import _new_contact, _past_stability, physical_causes
+
+    bodies = grasp.bodies
+    if bodies is not None and (begins or _new_contact(grasp, reached, result)):
+        from underact.bodies import ADD_GAP
+
+        held = {bodies.groups[k] for k in reached.problem.bodies}
+        gaps = bodies.gaps(grasp.to_pinocchio(result.q))
+        met = np.flatnonzero(gaps < -ADD_GAP) if begins else result.problem.bodies
+        entering = [int(k) for k in met if bodies.groups[k] not in held]
+        return _body_contact(grasp, entering, forces), None
+    if not result.converged:
+        if _past_stability(result):
+            return ("buckling", _BUCKLES, ()), None
+        causes = physical_causes(grasp, result.q, held=result.problem.bodies)
+        return (
+            "no equilibrium",
+            "beyond it no equilibrium holds the pads on the object, because "
+            + ("; ".join(causes) if causes else _FOLD),
+            (),
+        ), None
+    st = analyse_stability(result)
+    if not st.condition("positive reduced stiffness").satisfied:
+        return ("buckling", _BUCKLES, ()), st
+    if not st.condition("normal forces push").satisfied:
+        let_go = [
+            c.pad.name
+            for c, f in zip(grasp.contacts, st.forces, strict=True)
+            if not f.normal > MIN_NORMAL_FORCE
+        ]
+        return (
+            "pads let go",
+            f"the pads let go, the normal force at {', '.join(let_go) or 'a pad'} falling to "
+            "zero: the fingers no longer press the object (fix: a squeeze short of it)",
+            (),
+        ), st
+    reached_limits = set(result.active_limits.labels) - set(reached.active_limits.labels)
+    if reached_limits:
+        return _limit(grasp, result, sorted(reached_limits)), st
+    if not st.condition("independent constraints").satisfied:
+        causes = physical_causes(grasp, result.q, held=result.problem.bodies)
+        return (
+            "no equilibrium",
+            "the hand locks, its constraints dependent, because " + ("; ".join(causes) or _FOLD),
+            (),
+        ), st
+    return None, st
+
+
+_BUCKLES = (
+    "the grasp buckles, the smallest eigenvalue of its reduced stiffness Zᵀ S Z falling to "
+    "zero: the object gives way along the softest mode (fix: a squeeze short of it, or contact "
+    "forces that point farther from the fingers' instant centres, rule 3)"
+)
+
+_FOLD = (
+    "the equilibrium path folds back: the tendons cannot close the hand further with the "
+    "pads on the object (fix: a squeeze short of it)"
+)
+
+
+def _body_contact(
+    grasp: Any, entering: list[int], forces: tuple[float, ...]
+) -> tuple[str, str, tuple[str, ...]]:
+    """The event of body pairs ``entering`` (indices of :attr:`Grasp.bodies`' pairs) after a
+    grasp whose pads pressed with normal forces ``forces`` [N]: the bodies named, the pads'
+    forces, what follows."""
+    bodies = grasp.bodies
+    pairs = tuple(dict.fromkeys(bodies.pairs[k].label for k in entering))
+    kinds = {bodies.pairs[k].kind for k in entering}
+    pressing = ", ".join(f"{f:.3g} N" for f in forces)
+    where = ", ".join(pairs) or "two bodies"
+    if kinds == {"object"}:
+        what = (
+            f"the object meets a hand body off its pads ({where}), the pads pressing "
+            f"{pressing} just before; squeezed further, the object rests on that body too"
+        )
+    else:
+        palm = grasp.hand.description.root_link
+        on_palm = any(
+            palm in (bodies.pairs[k].link_a, bodies.pairs[k].link_b)
+            for k in entering
+            if bodies.pairs[k].kind == "hand"
+        )
+        who, pressed = (
+            ("a finger meets the palm", "the finger on the palm")
+            if on_palm
+            else ("the fingers meet", "the fingers on each other")
+        )
+        what = (
+            f"{who} ({where}), the pads pressing {pressing} just before; squeezed further, "
+            f"the tendons press {pressed} instead of the pads on the object"
+        )
+    return (
+        "body contact",
+        what + " (fix: a squeeze short of it, or more clearance between those bodies)",
+        pairs,
+    )
+
+
+def _limit(grasp: Any, result: Equilibrium, labels: list[str]) -> tuple[str, str, tuple[str, ...]]:
+    """The event of limits ``labels`` (:attr:`Equilibrium.active_limits`' labels) reached at
+    ``result``: the joints on their stops and the contacts at their pads' ends, with fixes."""
+    from underact.analysis.diagnosis import contacts_at_pad_ends, joints_at_stops
+
+    stops = [
+        j.message() for j in joints_at_stops(grasp, result.q) if f"{j.label} {j.side}" in labels
+    ]
+    ends = [
+        c.message()
+        for c in contacts_at_pad_ends(grasp, result.q)
+        if any(label.startswith(f"{c.pad}.") for label in labels)
+    ]
+    what = "; ".join(stops + ends) or f"the limits {', '.join(labels)} are reached"
+    then = []
+    if stops:
+        then.append(
+            "the tendons press the joints onto their stops rather than the pads onto the object"
+        )
+    if ends:
+        then.append("the object rolls over the pads' ends")
+    return (
+        "limit",
+        what + "; squeezed further, " + (" and ".join(then) or "the limits take the load"),
+        tuple(labels),
+    )
 
 
 def design_rules(
@@ -264,7 +487,9 @@ def design_rules(
             normal_forces=(),
             passive_force=False,
             centres=centres,
-            buckling=BucklingSearch(0.0, "no squeezed equilibrium to start from", max_squeeze),
+            buckling=BucklingSearch(
+                None, "not run: there is no squeezed equilibrium to start from", max_squeeze
+            ),
             flagged=tuple(c.pad for c in centres if c.points_at_centre),
         )
     st = stability or analyse_stability(eq)
