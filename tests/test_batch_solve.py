@@ -139,11 +139,14 @@ def test_results_equal_the_recorded_ones(recorded, name: str) -> None:  # type: 
         outcome["same"] += 1
         assert result.status is Status.CONVERGED
         assert result.active_limits.labels == tuple(rec["active_limits"])
-        np.testing.assert_allclose(result.q, rec["q"], rtol=0, atol=1e-11)
+        # to the solver's precision: the line search's second-order correction takes steps
+        # the old one backtracked, and stops at another iterate within the stationarity
+        # tolerance (one tripod problem: 3 iterations, not 5; 8.7e-11 rad apart)
+        np.testing.assert_allclose(result.q, rec["q"], rtol=0, atol=2e-10)
         np.testing.assert_allclose(result.lam, rec["lam"], rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(result.mu, rec["mu"], rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(result.limit_forces, rec["limit_forces"], atol=1e-9)
-        assert result.energy == pytest.approx(rec["energy"], rel=1e-12, abs=1e-15)
+        assert result.energy == pytest.approx(rec["energy"], rel=1e-10, abs=1e-15)
     expected = {
         "ihy-pinch": {"same": 8, "settled now": 0, "failed both": 0},
         "ihy-pinch-simple": {"same": 8, "settled now": 0, "failed both": 0},

@@ -274,6 +274,7 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         y = _least_squares_multipliers(jf, grad[:, free])
     z = np.zeros((n_batch, nv))
     rho = np.ones(n_batch)
+    step_limit = _StepLimit(n_batch, nv, s.max_step)
 
     def finish(done: NDArray[np.bool_], lag: FloatArray, energy: FloatArray, at: Any) -> None:
         """Record the rows ``done`` (positions among the rows going) at their iterate, ``at``
@@ -368,7 +369,15 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             finish(np.ones(len(rows), dtype=bool), lag, energy, state)
             break
         accepted, q_new, t, trial, c_new, energy_new = _line_search(
-            ev, q if every else q[moving], rows if every else rows[moving], d, r, phi0, slope
+            ev,
+            q if every else q[moving],
+            rows if every else rows[moving],
+            d,
+            r,
+            phi0,
+            slope,
+            jac if every else jac[moving],
+            step_limit,
         )
         if accepted.all():
             keep = moving
@@ -439,6 +448,66 @@ def _least_squares_multipliers(J: FloatArray, g: FloatArray) -> FloatArray:
     return y
 
 
+class _StepLimit:
+    """The longest step each row of a batch may take [rad, m], over its iterations: a trust
+    region on the QP step.
+
+    It starts at ``max_step``. A step cut to ``t < 1`` of the QP step ``d`` and accepted as
+    cut leaves the rest ``(1 − t) d`` to go; where the next QP step is that rest to
+    :data:`_AGREEMENT` (``|d' − (1 − t) d|∞ ≤ 0.1 |(1 − t) d|∞``: the QP model held along the
+    step, as it holds exactly for a quadratic energy on linear constraints) the limit
+    doubles, to at most :data:`_WIDEST` times ``max_step``, else it returns to ``max_step``;
+    a step backtracked, or not cut, predicts nothing. Along a soft mode whose QP step is a
+    few radians (a flexure near a buckling) the iterations then take ``max_step``, twice,
+    four times it, four times it, ... instead of ``max_step`` each."""
+
+    def __init__(self, n_batch: int, nv: int, max_step: float) -> None:
+        self.max_step = max_step
+        self.limit = np.full(n_batch, max_step)
+        self.rest = np.full((n_batch, nv), np.nan)  # the rest of the last cut step
+
+    def radius(self, rows: NDArray[np.int64], d: FloatArray) -> FloatArray:
+        """The limit of each of ``rows`` for its QP step ``d`` (updated from the last step)."""
+        rest = self.rest[rows]
+        told = np.isfinite(rest[:, 0])
+        if told.any():
+            size = np.abs(rest[told]).max(axis=-1)
+            miss = np.abs(d[told] - rest[told]).max(axis=-1)
+            held = miss <= _AGREEMENT * size
+            at = rows[told]
+            self.limit[at] = np.where(
+                held, np.minimum(2.0 * self.limit[at], _WIDEST * self.max_step), self.max_step
+            )
+        return self.limit[rows]
+
+    def record(
+        self,
+        rows: NDArray[np.int64],
+        d: FloatArray,
+        t: FloatArray,
+        first: FloatArray,
+        corrected: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """After the line search: ``t`` the fraction each row took (0 where refused),
+        ``first`` the one it tried first, ``corrected`` the rows that took it with its
+        second-order correction (they predict nothing: the step alone was refused)."""
+        cut = (t == first) & (t < 1.0) & (t > 0.0)
+        if corrected is not None:
+            cut &= ~corrected
+        self.rest[rows] = np.where(cut[:, None], (1.0 - t)[:, None] * d, np.nan)
+        backtracked = (t < first) | (t == 0.0)
+        self.limit[rows[backtracked]] = self.max_step
+
+
+#: How closely a QP step must be the rest of the last cut step for the step limit to double
+#: (:class:`_StepLimit`), relative to that rest.
+_AGREEMENT = 0.1
+#: The widest step limit, in ``max_step``: 0.8 rad by default (at 8 or 16 the pinch map takes
+#: no fewer iterations, and a tripod problem without a solution wanders further before its QP
+#: fails, at an iteration that then depends on rounding).
+_WIDEST = 4.0
+
+
 def _line_search(
     ev: _Rows,
     q: FloatArray,
@@ -447,16 +516,23 @@ def _line_search(
     rho: FloatArray,
     phi0: FloatArray,
     slope: FloatArray,
+    jac: FloatArray,
+    limit: _StepLimit,
 ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, Any, FloatArray, FloatArray]:
-    """Backtracking on the ℓ1 merit for each row: from the longest step allowed
-    (``max_step``), halving until ``φ`` decreases by the Armijo fraction of the slope; a row not
-    accepted by ``min_step_fraction`` fails. Returns which rows were accepted, their new
+    """Backtracking on the ℓ1 merit for each row: from the longest step allowed (``limit``,
+    :class:`_StepLimit`: ``max_step``, or up to ``_WIDEST`` times it along a step the QP model
+    keeps predicting), halving until ``φ`` decreases by the Armijo fraction of the slope; a
+    row not accepted by ``min_step_fraction`` fails. A row whose first trial is refused tries
+    that trial with its second-order correction first (:func:`_second_order_correction`,
+    ``jac`` the constraint Jacobian at ``q``). Returns which rows were accepted, their new
     configurations, step fractions, the kinematics at the accepted configurations (the next
     iterate's state), and the constraint residual and energy there (rows as ``q``)."""
     g, s = ev.grasp, ev.problem.settings
     n = len(q)
     longest = np.abs(d).max(axis=-1, initial=0.0)
-    t = np.where(longest > s.max_step, s.max_step / np.maximum(longest, 1e-300), 1.0)
+    radius = limit.radius(rows, d)
+    t = np.where(longest > radius, radius / np.maximum(longest, 1e-300), 1.0)
+    first = t.copy()
     # the first round tries every row (no indexing); the rows it does not accept go on
     q_try = g.integrate(q, t[:, None] * d)
     trial = ev.state(q_try)
@@ -464,6 +540,7 @@ def _line_search(
     energy = ev.energy(q_try, trial)
     accepted = _armijo(energy, c_try, rho, phi0, slope, t, longest, s)
     if accepted.all():
+        limit.record(rows, d, t, first)
         return accepted, q_try, t, trial, c_try, energy
     done = accepted.copy()
     q_new = q.copy()
@@ -473,6 +550,28 @@ def _line_search(
     c_new[accepted] = c_try[accepted]
     energy_new[accepted] = energy[accepted]
     pending = np.flatnonzero(~accepted)
+    # the refused trials again with their second-order correction (the Maratos effect: a
+    # step along curved constraints leaves a violation O(|d|²) that ρ|c| weighs more than the
+    # energy it gains, so that backtracking would cut every step of the fast local phase)
+    corrected = np.zeros(n, dtype=bool)
+    soc = _second_order_correction(
+        ev, q[pending], t[pending, None] * d[pending], c_try[pending], jac[pending]
+    )
+    if soc is not None:
+        at, q_soc = soc
+        tried = pending[at]
+        trial = ev.state(q_soc)
+        c_soc = ev.residual(trial, rows[tried])
+        energy = ev.energy(q_soc, trial)
+        accepted = _armijo(
+            energy, c_soc, rho[tried], phi0[tried], slope[tried], t[tried], longest[tried], s
+        )
+        q_new[tried[accepted]] = q_soc[accepted]
+        c_new[tried[accepted]] = c_soc[accepted]
+        energy_new[tried[accepted]] = energy[accepted]
+        done[tried[accepted]] = True
+        corrected[tried[accepted]] = True
+        pending = np.flatnonzero(~done)
     t[pending] *= 0.5
     pending = pending[t[pending] >= s.min_step_fraction]
     while pending.size:
@@ -499,7 +598,56 @@ def _line_search(
         pending = pending[t[pending] >= s.min_step_fraction]
     if done.any():  # accepted in different rounds
         trial = ev.state(q_new[done])
+    limit.record(rows, d, np.where(done, t, 0.0), first, corrected)
     return done, q_new, t, trial, c_new, energy_new
+
+
+def _second_order_correction(
+    ev: _Rows, q: FloatArray, step: FloatArray, c_trial: FloatArray, jac: FloatArray
+) -> tuple[NDArray[np.int64], FloatArray] | None:
+    r"""The trial points ``q ⊕ (step + d̂)`` with the second-order correction
+
+    .. math::  d̂ = −J_Fᵀ (J_F J_Fᵀ)^{-1} c(q ⊕ step)
+
+    (Nocedal & Wright, *Numerical Optimization*, §15.6): the least-norm move, on the free
+    coordinates ``F`` not held at a limit by the step, that cancels the constraint residual
+    ``c_trial`` at the trial point to first order (``J`` the constraint Jacobian at ``q``,
+    ``jac``). ``c(q ⊕ step) = O(|step|²)`` on curved constraints, so ``d̂`` is of second order
+    and leaves the step's slope and convergence as they are. Only rows whose corrected point
+    keeps every coordinate within its limits, and whose ``J_F`` has full row rank, are
+    returned: their indices among the rows given and their corrected configurations (``None``
+    if there are none)."""
+    if not c_trial.shape[-1] or not len(q):
+        return None
+    g = ev.grasp
+    lo, hi = g.limits()
+    zero = g.initial_guess_zero()
+    x_end = g.difference(zero, g.integrate(q, step))
+    # coordinates the step leaves on a limit stay there, held coordinates do not move
+    movable = ~(
+        (np.isfinite(lo) & (x_end <= lo + 1e-12)) | (np.isfinite(hi) & (x_end >= hi - 1e-12))
+    )
+    fixed = np.ones(g.nv, dtype=bool)
+    fixed[ev.problem.free] = False
+    movable &= ~fixed
+    J = jac * movable[:, None, :]
+    gram = J @ np.swapaxes(J, -1, -2)
+    try:
+        multipliers = np.linalg.solve(gram, c_trial[..., None])
+    except np.linalg.LinAlgError:
+        return None
+    correction = -(np.swapaxes(J, -1, -2) @ multipliers)[..., 0]
+    ok = np.all(np.isfinite(correction), axis=-1)
+    # a J_F without full row rank (rows dependent once coordinates are held) gives no correction
+    ok &= np.linalg.cond(gram) < 1e12
+    q_soc = g.integrate(q, step + correction)
+    x = g.difference(zero, q_soc)
+    ok &= np.all((x >= lo - 1e-12) | ~np.isfinite(lo), axis=-1)
+    ok &= np.all((x <= hi + 1e-12) | ~np.isfinite(hi), axis=-1)
+    at = np.flatnonzero(ok)
+    if not at.size:
+        return None
+    return at, q_soc[at]
 
 
 def _armijo(
