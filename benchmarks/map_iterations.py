@@ -105,7 +105,8 @@ class Recorder:
             out = search(ev, q, rows, d, *args)
             accepted, _, t, _, _, _ = out
             longest = np.abs(d).max(axis=-1, initial=0.0)
-            radius = self.radius  # the step limit the line search began with
+            # the step limit the line search began with
+            radius = ev.problem.settings.max_step if self.radius is None else self.radius
             t0 = np.where(longest > radius, radius / np.maximum(longest, 1e-300), 1.0)
             steps_out, lo, _, least = self.last_steps
             solved = np.flatnonzero(steps_out.solved)
@@ -131,17 +132,20 @@ class Recorder:
                     )
             return out
 
-        radius_of = sqp._StepLimit.radius
+        if hasattr(sqp, "_StepLimit"):  # (absent before the step limit: max_step)
+            radius_of = sqp._StepLimit.radius
 
-        def wrapped_radius(limit: Any, rows: Any, d: Any) -> Any:
-            self.radius = radius_of(limit, rows, d)
-            return self.radius
+            def wrapped_radius(limit: Any, rows: Any, d: Any) -> Any:
+                self.radius = radius_of(limit, rows, d)
+                return self.radius
 
-        sqp._StepLimit.radius = wrapped_radius  # type: ignore[method-assign]
+            sqp._StepLimit.radius = wrapped_radius  # type: ignore[method-assign]
         predict = manifold._predict
 
-        def wrapped_predict(grasp: Any, frontier: Any, which: Any, behind: Any, step: float) -> Any:
-            out = predict(grasp, frontier, which, behind, step)
+        def wrapped_predict(
+            grasp: Any, frontier: Any, which: Any, behind: Any, step: float, *more: Any
+        ) -> Any:
+            out = predict(grasp, frontier, which, behind, step, *more)
             linear = predict(grasp, frontier, which, [None] * len(which), step)
             for n, (f, i, sign) in enumerate(which):
                 cell = list(frontier[f][0])

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from underact.analysis.judge import REASONS, NodeResult, judge, judge_batch
+from underact.analysis.judge import REASONS, NodeResult, judge, judge_batch, kkt_rates
 from underact.equilibrium import (
     Equilibrium,
     EquilibriumProblem,
@@ -388,6 +388,7 @@ def _predict(
     which: Sequence[tuple[int, int, int]],
     behind: Sequence[tuple[FloatArray, FloatArray] | None],
     step: float,
+    moves: Sequence[FloatArray | None] | None = None,
 ) -> FloatArray:
     r"""Warm starts of the next level: each candidate ``cell + sign·e_i`` of a frontier node.
 
@@ -428,6 +429,9 @@ def _predict(
         move[back] = 5.0 * grasp.difference(start[back], q_b) + h[back, None] * (
             4.0 * t_p[back] + 2.0 * t_b
         )
+    for k, given in enumerate(moves or ()):
+        if given is not None and has_tangent[k]:
+            move[k] = given
     lo, hi = grasp.limits()
     zero = grasp.initial_guess_zero()
     x0 = grasp.difference(zero, start)
@@ -444,6 +448,50 @@ def _predict(
     x = grasp.difference(zero, predicted)
     use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
     return np.asarray(np.where(use[:, None], predicted, start))
+
+
+def _released_move(
+    grasp: Grasp,
+    held: tuple[tuple[int, ...], FloatArray, FloatArray | None],
+    kkt: tuple[FloatArray, FloatArray] | None,
+    start: tuple[int, ...] | None,
+    tangent: FloatArray | None,
+    tendon: int,
+    delta: float,
+) -> FloatArray | None:
+    r"""The predictor's move ``δq`` to a child that starts without body contacts its parent
+    holds (:func:`_lasting`: their force ``f + δ ∂f/∂α_i`` is predicted to vanish on the way),
+    or ``None`` for any other child.
+
+    ``q(α)`` has a kink where a contact ends: the parent's tangent ``T`` (with the contact's
+    row) holds up to the fraction ``s = f / (f − f_child)`` of the step where the force
+    vanishes, and past it the tangent ``T'`` of the KKT system (10) without the contact's rows
+    (``S`` as at the parent: its term ``−f ∇²g`` vanishes with the force):
+
+    .. math::  δq = δ\,(s\, T + (1 − s)\, T')\, e_i .
+
+    Of several contacts ending, the first to end sets ``s``. ``None`` too with friction (a
+    contact's tangent rows besides its gap row) or where the system without the rows is
+    singular: the child is then predicted along ``T`` as any other."""
+    pairs, forces, rates = held
+    if start is None or tangent is None or kkt is None or rates is None:
+        return None
+    ending = [j for j, k in enumerate(pairs) if k not in start]
+    if not ending or rates.shape[0] != len(pairs):
+        return None
+    S, J = kkt
+    n_t, m_c = len(grasp.tendons), grasp.n_contact_rows
+    if J.shape[0] != m_c + n_t + len(pairs):  # rows besides one gap row per pair held
+        return None
+    f = forces[ending]
+    f_child = f + delta * rates[ending, tendon]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = float(np.min(np.clip(f / (f - f_child), 0.0, 1.0)))
+    keep = np.delete(np.arange(J.shape[0]), [m_c + n_t + j for j in ending])
+    rates_without = kkt_rates(S, J[keep], n_t, m_c)
+    if rates_without is None or not np.all(np.isfinite(rates_without[0])):
+        return None
+    return np.asarray(delta * (s * tangent[:, tendon] + (1.0 - s) * rates_without[0][:, tendon]))
 
 
 def _check_friction(max_friction: float | None) -> None:
@@ -528,18 +576,23 @@ def map_manifold(
     frontier: list[tuple[tuple[int, ...], int, FloatArray, FloatArray | None]] = []
     if first.reason == "":
         frontier.append((origin, 0, root.q, first.dq_dalpha))
-    # (q, ∂q/∂α) of the stable nodes of the level before the frontier, for the predictor
-    previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
+    # (q, ∂q/∂α, body pairs held) of the stable nodes of the level before the frontier, for
+    # the predictor
+    previous: dict[tuple[int, ...], tuple[FloatArray, FloatArray, tuple[int, ...]]] = {}
     complete = True  # until a node the search would visit is left out for max_nodes
     # the body pairs each frontier node holds, their forces [N] and ∂f/∂α [N/m]
     held_at: dict[int, tuple[tuple[int, ...], FloatArray, FloatArray | None]] = {
         0: (root.problem.bodies, root.body_forces, first.dforce_dalpha)
     }
+    # (S, J) of the KKT system (10) of the frontier nodes that hold body contacts
+    kkt_at: dict[int, tuple[FloatArray, FloatArray]] = {}
+    if root.problem.bodies and root.kkt is not None:
+        kkt_at[0] = (root.kkt.pseudo_stiffness, root.kkt.jacobian)
     while frontier:
         cells: list[tuple[int, ...]] = []
         parents: list[int] = []
         which: list[tuple[int, int, int]] = []  # (frontier entry, tendon, sign) per candidate
-        behind: list[tuple[FloatArray, FloatArray] | None] = []
+        behind: list[tuple[FloatArray, FloatArray, tuple[int, ...]] | None] = []
         for f, (cell, k, _, _) in enumerate(frontier):
             for i in range(n_t):
                 for sign in (1, -1):
@@ -559,7 +612,27 @@ def map_manifold(
                     behind.append(previous.get(tuple(n)))
         if not cells:
             break
-        guesses = _predict(grasp, frontier, which, behind, step)
+        # a parent's body contacts still pushing at the child, held from the start
+        starts = [
+            _lasting(held_at[k], i, sign * step) if held_at[k][0] else None
+            for k, (_, i, sign) in zip(parents, which, strict=True)
+        ]
+        # the cubic only through nodes on one piece of the map: the node behind, the parent
+        # and the child's start holding the same body contacts (across a contact that begins
+        # or ends, q(α) has a kink and the cubic extrapolates it)
+        smooth = [
+            b if b is not None and b[2] == held_at[k][0] == (start or ()) else None
+            for b, k, start in zip(behind, parents, starts, strict=True)
+        ]
+        # a child that starts without a contact its parent holds: along the parent's tangent
+        # to where the contact's force vanishes, then along the tangent without it
+        moves = [
+            _released_move(grasp, held_at[k], kkt_at.get(k), start, frontier[f][3], i, sign * step)
+            for k, start, (f, i, sign) in zip(parents, starts, which, strict=True)
+        ]
+        guesses = _predict(
+            grasp, frontier, which, [None if b is None else b[:2] for b in smooth], step, moves
+        )
         problems = [
             build_equilibrium(
                 grasp,
@@ -569,11 +642,6 @@ def map_manifold(
                 settings=settings,
             )
             for nb, guess in zip(cells, guesses, strict=True)
-        ]
-        # a parent's body contacts still pushing at the child, held from the start
-        starts = [
-            _lasting(held_at[k], i, sign * step) if held_at[k][0] else None
-            for k, (_, i, sign) in zip(parents, which, strict=True)
         ]
         # each child continues from its parent: with friction its contacts are set where the
         # parent holds them (they roll from there without slipping), and a pair its guess is
@@ -587,7 +655,7 @@ def map_manifold(
             else solve_equilibria(problems)
         )
         nodes = judge_batch(solved, max_friction=max_friction)
-        previous = {c: (q, t) for c, _, q, t in frontier if t is not None}
+        previous = {c: (q, t, held_at[k][0]) for c, k, q, t in frontier if t is not None}
         frontier = []
         for nb, k, node in zip(cells, parents, nodes, strict=True):
             index = table.add(nb, k, node)
@@ -598,6 +666,9 @@ def map_manifold(
                     node.equilibrium.body_forces,
                     node.dforce_dalpha,
                 )
+                kkt = node.equilibrium.kkt
+                if node.equilibrium.problem.bodies and kkt is not None:
+                    kkt_at[index] = (kkt.pseudo_stiffness, kkt.jacobian)
         if progress is not None:
             progress(len(table), len(frontier))
     seconds = time.perf_counter() - started

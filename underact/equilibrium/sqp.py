@@ -376,6 +376,7 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             r,
             phi0,
             slope,
+            c_m,
             jac if every else jac[moving],
             step_limit,
         )
@@ -516,6 +517,7 @@ def _line_search(
     rho: FloatArray,
     phi0: FloatArray,
     slope: FloatArray,
+    c: FloatArray,
     jac: FloatArray,
     limit: _StepLimit,
 ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, Any, FloatArray, FloatArray]:
@@ -524,9 +526,10 @@ def _line_search(
     keeps predicting), halving until ``φ`` decreases by the Armijo fraction of the slope; a
     row not accepted by ``min_step_fraction`` fails. A row whose first trial is refused tries
     that trial with its second-order correction first (:func:`_second_order_correction`,
-    ``jac`` the constraint Jacobian at ``q``). Returns which rows were accepted, their new
-    configurations, step fractions, the kinematics at the accepted configurations (the next
-    iterate's state), and the constraint residual and energy there (rows as ``q``)."""
+    ``c`` and ``jac`` the constraint residual and Jacobian at ``q``). Returns which rows were
+    accepted, their new configurations, step fractions, the kinematics at the accepted
+    configurations (the next iterate's state), and the constraint residual and energy there
+    (rows as ``q``)."""
     g, s = ev.grasp, ev.problem.settings
     n = len(q)
     longest = np.abs(d).max(axis=-1, initial=0.0)
@@ -554,8 +557,11 @@ def _line_search(
     # step along curved constraints leaves a violation O(|d|²) that ρ|c| weighs more than the
     # energy it gains, so that backtracking would cut every step of the fast local phase)
     corrected = np.zeros(n, dtype=bool)
+    # the residual the step leaves beyond its linear part: (1 − t) c of a cut step is the
+    # rest of the step's own correction, not a curvature to correct
+    beyond = c_try[pending] - (1.0 - t[pending, None]) * c[pending]
     soc = _second_order_correction(
-        ev, q[pending], t[pending, None] * d[pending], c_try[pending], jac[pending]
+        ev, q[pending], t[pending, None] * d[pending], beyond, jac[pending]
     )
     if soc is not None:
         at, q_soc = soc
@@ -607,13 +613,14 @@ def _second_order_correction(
 ) -> tuple[NDArray[np.int64], FloatArray] | None:
     r"""The trial points ``q ⊕ (step + d̂)`` with the second-order correction
 
-    .. math::  d̂ = −J_Fᵀ (J_F J_Fᵀ)^{-1} c(q ⊕ step)
+    .. math::  d̂ = −J_Fᵀ (J_F J_Fᵀ)^{-1} r
 
     (Nocedal & Wright, *Numerical Optimization*, §15.6): the least-norm move, on the free
-    coordinates ``F`` not held at a limit by the step, that cancels the constraint residual
-    ``c_trial`` at the trial point to first order (``J`` the constraint Jacobian at ``q``,
-    ``jac``). ``c(q ⊕ step) = O(|step|²)`` on curved constraints, so ``d̂`` is of second order
-    and leaves the step's slope and convergence as they are. Only rows whose corrected point
+    coordinates ``F`` not held at a limit by the step, that cancels to first order the part
+    ``r`` (``c_trial``) of the constraint residual at the trial point ``q ⊕ t d`` beyond its
+    linear part, ``r = c(q ⊕ t d) − (1 − t) c(q)`` (``J`` the constraint Jacobian at ``q``,
+    ``jac``). ``r = O(t² |d|²)`` on curved constraints, so ``d̂`` is of second order and leaves
+    the step's slope and convergence as they are. Only rows whose corrected point
     keeps every coordinate within its limits, and whose ``J_F`` has full row rank, are
     returned: their indices among the rows given and their corrected configurations (``None``
     if there are none)."""
