@@ -55,7 +55,8 @@ _WORK = {
 class Recorder:
     """Wraps the SQP's pieces and keeps, per SQP batch, per row, per iteration, what it did."""
 
-    def __init__(self) -> None:
+    def __init__(self, curvature: bool = False) -> None:
+        self.curvature = curvature  # the reduced Hessian's least eigenvalue per step (slow)
         self.groups: list[dict[str, Any]] = []
         self.round = 0
         self.batch: dict[str, Any] | None = None
@@ -92,9 +93,9 @@ class Recorder:
             H: Any, g: Any, J: Any, c: Any, lo: Any, hi: Any, s: Any, **kw: Any
         ) -> Any:
             out = steps(H, g, J, c, lo, hi, s, **kw)
-            basis, rank = null_space(J)
-            least = np.full(len(H), np.inf)
-            for b in range(len(H)):
+            least = np.full(len(H), np.nan)
+            basis, rank = null_space(J) if self.curvature else (None, None)
+            for b in range(len(H) if self.curvature else 0):
                 Z = basis[b][:, int(rank[b]) :]
                 if Z.shape[1]:
                     least[b] = float(np.linalg.eigvalsh(Z.T @ (0.5 * (H[b] + H[b].T)) @ Z)[0])
@@ -183,12 +184,14 @@ def timed(work: str, bodies: str, step: float, repeat: int) -> tuple[int, int, f
     return reach.grid.shape[0], int(reach.stable.sum()), best
 
 
-def run(work: str, bodies: str, step: float) -> tuple[Any, Recorder, float, Any]:
+def run(
+    work: str, bodies: str, step: float, curvature: bool = False
+) -> tuple[Any, Recorder, float, Any]:
     hand_name, shape, contact, squeeze, alpha_range = _WORK[work]
     hand = underact.load_hand(hand_name)
     grasp = underact.Grasp(hand, underact.parse_object(shape), contact, bodies=bodies)
     root = initial_grasp(grasp, squeeze=squeeze).equilibrium
-    rec = Recorder()
+    rec = Recorder(curvature)
     rec.install()
     rec.round = 0
     rec.groups.clear()
@@ -221,7 +224,7 @@ def main() -> int:
             f"{a.work} bodies={a.bodies}: {n} nodes, {stable} stable, best of {a.time}: "
             f"{best:.3f} s = {stable / best:.0f} stable nodes/s, {n / best:.0f} nodes/s"
         )
-    reach, rec, seconds, grasp = run(a.work, a.bodies, a.step)
+    reach, rec, seconds, grasp = run(a.work, a.bodies, a.step, curvature=a.trace > 0)
     stable = int(reach.stable.sum())
     print(
         f"{a.work} bodies={a.bodies} step={a.step * 1e3:g} mm: nodes {reach.grid.shape[0]}, "
@@ -239,6 +242,16 @@ def main() -> int:
         f"rounds {len(rounds)}, groups {len(groups)}, Σ group-iterations {sum(its)}, "
         f"Σ per round (one batch per round) {per_round}, "
         f"SQP time {sum(g['seconds'] for g in groups):.2f} s"
+    )
+    # what a batch costs: least squares of its time on its iterations and its rows' iterations
+    row_its = [sum(r.iterations for r in gr["results"]) for gr in groups]
+    A = np.array([[1.0, m, n] for m, n in zip(its, row_its, strict=True)])
+    secs = np.array([gr["seconds"] for gr in groups])
+    coef = np.linalg.lstsq(A, secs, rcond=None)[0]
+    print(
+        f"Σ row-iterations {sum(row_its)}; a batch's time ≈ {coef[0] * 1e3:.2f} ms + "
+        f"{coef[1] * 1e3:.2f} ms × its iterations + {coef[2] * 1e3:.3f} ms × its rows' "
+        "iterations (least squares over the batches, instrumented)"
     )
     # per node: sum of iterations over its rounds (by tendon inputs)
     alpha0, h = reach.alpha0, reach.step
