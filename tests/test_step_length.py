@@ -117,3 +117,47 @@ def test_the_step_limit_rule() -> None:
     assert limit.limit[0] == pytest.approx(sqp._WIDEST * 0.2)
     limit.record(rows[:1], np.array([[0.8, 0, 0]]), np.array([0.125]), np.array([0.25]))
     assert limit.limit[0] == 0.2  # backtracked
+
+
+def test_a_cut_step_corrects_only_its_curvature(pinch, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """From a point off the constraints (a tendon input 0.5 mm from the root's), a step cut by
+    ``max_step`` to ``t`` leaves ``(1 − t) c`` of its own linear correction to the next steps;
+    its first trial refused, the corrected trial cancels only the residual beyond that, so the
+    point taken keeps ``(1 − t) c`` (to second order), not a residual corrected to zero."""
+    from dataclasses import replace
+
+    from underact.equilibrium.qp import sqp_steps
+
+    grasp, root = pinch
+    problem = build_equilibrium(grasp, root.problem.alpha + np.array([0.0005, 0.0]), guess=root.q)
+    problem = replace(problem, settings=replace(problem.settings, max_step=0.01))
+    ev = sqp._Rows(problem, np.array([problem.alpha]), single=False)
+    q, rows = problem.guess[None], np.arange(1)
+    state = ev.state(q)
+    c, jac = ev.constraints(state, rows)
+    grad = ev.gradient(state)
+    y = sqp._least_squares_multipliers(jac, grad)
+    box = np.full((1, grasp.nv), 1e3)  # the root is far from its limits
+    steps = sqp_steps(
+        ev.hessian(state, y, rows), grad, jac, c, -box, box, problem.settings, symmetric=True
+    )
+    d = steps.d
+    rho = 2.0 * np.abs(steps.y).max(axis=-1)
+    phi0 = ev.energy(q, state) + rho * np.abs(c).sum(axis=-1)
+    slope = (grad * d).sum(axis=-1) - rho * np.abs(c).sum(axis=-1)
+    calls = [0]
+    armijo = sqp._armijo
+
+    def first_refused(*args):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        return armijo(*args) & (calls[0] > 1)
+
+    monkeypatch.setattr(sqp, "_armijo", first_refused)
+    limit = sqp._StepLimit(1, grasp.nv, problem.settings.max_step)
+    accepted, q_new, t, *_ = sqp._line_search(ev, q, rows, d, rho, phi0, slope, c, jac, limit)
+    assert accepted.all() and calls[0] == 2  # taken at the corrected trial
+    assert 0.05 < t[0] < 0.2  # cut
+    rest = (1.0 - t[0]) * c
+    residual = ev.residual(ev.state(q_new), rows)
+    assert np.abs(rest).max() > 4e-4
+    assert np.abs(residual - rest).max() < 1e-7
