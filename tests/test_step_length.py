@@ -52,6 +52,17 @@ def test_second_order_correction_cancels_the_curvature_of_the_constraints(pinch)
         c_soc = ev.residual(ev.state(q_soc), rows)
         before.append(np.abs(c_trial).max())
         after.append(np.abs(c_soc).max())
+        # a padding row (no coordinate, no residual: a batch row holding fewer body pairs)
+        # changes nothing
+        padded = sqp._second_order_correction(
+            ev,
+            q,
+            step,
+            np.concatenate([c_trial, np.zeros((1, 1))], axis=-1),
+            np.concatenate([jac, np.zeros((1, 1, grasp.nv))], axis=1),
+        )
+        assert padded is not None
+        np.testing.assert_allclose(padded[1], q_soc, rtol=0, atol=1e-15)
         # a second-order move
         assert np.abs(grasp.difference(grasp.integrate(q, step), q_soc)).max() < 50 * eps**2
     assert before[0] / before[1] == pytest.approx(4.0, rel=0.1)  # O(ε²)

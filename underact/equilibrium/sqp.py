@@ -621,9 +621,10 @@ def _second_order_correction(
     linear part, ``r = c(q ⊕ t d) − (1 − t) c(q)`` (``J`` the constraint Jacobian at ``q``,
     ``jac``). ``r = O(t² |d|²)`` on curved constraints, so ``d̂`` is of second order and leaves
     the step's slope and convergence as they are. Only rows whose corrected point
-    keeps every coordinate within its limits, and whose ``J_F`` has full row rank, are
+    keeps every coordinate within its limits, and whose ``J_F`` has full row rank (rows without
+    a movable coordinate aside), are
     returned: their indices among the rows given and their corrected configurations (``None``
-    if there are none)."""
+    if there are none). A constraint row with no movable coordinate is left uncorrected."""
     if not c_trial.shape[-1] or not len(q):
         return None
     g = ev.grasp
@@ -639,6 +640,10 @@ def _second_order_correction(
     movable &= ~fixed
     J = jac * movable[:, None, :]
     gram = J @ np.swapaxes(J, -1, -2)
+    # a row without a movable coordinate (such as a padding row of a batch holding fewer body
+    # pairs) cannot be corrected: a unit diagonal keeps the system regular, its move is none
+    empty = ~np.any(J != 0.0, axis=-1)
+    gram = gram + np.eye(gram.shape[-1]) * empty[:, :, None]
     try:
         multipliers = np.linalg.solve(gram, c_trial[..., None])
     except np.linalg.LinAlgError:
