@@ -371,7 +371,8 @@ def initial_grasp(
             ``(0, MAX_SQUEEZE)``, each tendon moved the way that closes the hand
             (:func:`closing_directions`).
         steps: Continuation steps for the squeeze (shortened where a step fails to converge
-            or a body contact begins, down to 1/64 of the first; past a loss of stability,
+            or a body contact begins, down to 1/64 of the first, and to 1/64 of that after a
+            step that took up a body contact; past a loss of stability,
             continued along the softest mode: :attr:`InitialGrasp.gave_way`).
         settings: Solver settings.
         require: Raise if the squeezed equilibrium is not found; with ``False`` the result
@@ -447,6 +448,17 @@ def initial_grasp(
         if step > shortest:  # adaptive continuation: a smaller step (or a contact located)
             step *= 0.25
             continue
+        if (
+            step > shortest * NEW_PIECE_STEP
+            and gave_way is None
+            and _new_contact(grasp, before, reached)
+        ):
+            # the last step took up a body contact: one equilibrium on the new piece gives no
+            # chord of λ to see a loss of stability coming (the 25 mm iHY pinch's fingertips
+            # meet at 2.196 mm of squeeze and buckle 5 µm on, within the shortest step), so
+            # smaller steps until a second one is on it
+            step *= 0.25
+            continue
         if require:
             causes = physical_causes(
                 grasp, result.q, squeeze_reached=done or None, held=result.problem.bodies
@@ -467,6 +479,10 @@ def initial_grasp(
         gave_way,
     )
 
+
+#: Where the last step of :func:`initial_grasp` took up a body contact, a failed step is cut
+#: down to this fraction of its shortest step (1/64 of the first) before it gives up.
+NEW_PIECE_STEP = 1.0 / 64
 
 #: How far :func:`initial_grasp` sets the guess off a grasp that lost its stability, along its
 #: softest mode: the largest coordinate change [rad, or object radii for a length], the larger
@@ -535,6 +551,8 @@ def _stability_crossing(
     (s_b, eq_b), (s_r, eq_r) = before, reached
     if not s_r > s_b:
         return None
+    if set(eq_b.problem.bodies) != set(eq_r.problem.bodies):  # a chord across a new contact's
+        return None  # kink says nothing (λ jumps where the contact's row is taken up)
     core = stability_core([eq_b, eq_r])
     lam_b, lam_r = core.smallest_eigenvalue.tolist()
     if not (core.independent.all() and 0.0 < lam_r < lam_b):

@@ -1,0 +1,63 @@
+"""A squeeze continuation whose fingertips meet and then buckle within its shortest step
+(underact.grasping.initial_grasp): the paper's 25 mm pinch squeezed 2.5 mm."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+import underact
+from underact.analysis.design_rules import buckling_squeeze
+from underact.analysis.stability import analyse_stability, stability_core
+from underact.equilibrium import build_equilibrium, solve_equilibrium
+
+
+@pytest.fixture(scope="module")
+def pinch() -> Any:
+    grasp = underact.Grasp(
+        underact.load_hand("ihy-pinch"), underact.parse_object("cylinder:diameter=25mm")
+    )
+    return grasp, underact.initial_grasp(grasp)
+
+
+def _symmetric(grasp: Any, squeeze: float, start: Any) -> Any:
+    """The equilibrium at ``squeeze`` solved from the symmetric grasp ``start`` holding the
+    fingertip pair (no branch switch: the SQP from a symmetric guess stays symmetric)."""
+    alpha = start.alpha_touch + start.closing * squeeze
+    return solve_equilibrium(
+        build_equilibrium(grasp, alpha, guess=start.equilibrium.q, settings=None)
+    )
+
+
+def test_fingertips_that_meet_and_buckle_within_the_shortest_step_give_way(pinch: Any) -> None:
+    """The fingertips meet 0.19 mm past the 2 mm squeeze (the design rules' event), and
+    pressed together they buckle about 5 µm later — less than the continuation's shortest
+    step (2.5 mm / 256), from a single equilibrium on the new piece, which gives no chord of
+    the reduced stiffness's eigenvalue. The continuation now takes smaller steps on the new
+    piece until it has two, sees λ falling, and switches branch; before, it stopped at
+    2.196 mm with "no equilibrium"."""
+    grasp, paper = pinch
+    meet = buckling_squeeze(paper.equilibrium)
+    assert meet.event == "body contact" and meet.squeeze is not None
+    meets_at = paper.squeeze + meet.squeeze
+    start = underact.initial_grasp(grasp, squeeze=0.0025)
+    assert start.squeeze_reached == pytest.approx(0.0025)
+    gave = start.gave_way
+    assert gave is not None and gave.body_contact
+    assert meets_at < gave.squeeze_before < gave.zero_at < gave.squeeze_after < meets_at + 2e-5
+    # independently: the symmetric grasp with the fingertips pressed, solved from the last
+    # equilibrium before the switch, is stable before it and not stable past it
+    held = underact.initial_grasp(grasp, squeeze=gave.squeeze_before)
+    assert held.gave_way is None and held.equilibrium.problem.bodies
+    before = stability_core([held.equilibrium])
+    assert before.independent[0] and before.smallest_eigenvalue[0] > 0.0
+    past = _symmetric(grasp, gave.squeeze_after + 2e-6, held)
+    if past.converged:
+        psi = past.q[grasp.object_q][2]
+        lam = stability_core([past]).smallest_eigenvalue[0]
+        assert abs(psi) > 1e-6 or lam < 0.0  # off the symmetric branch, or unstable on it
+    # past the buckle the pads pull: no grasp (the report says NOT stable)
+    eq = start.equilibrium
+    assert eq.converged and abs(eq.q[grasp.object_q][2]) > 0.1
+    assert min(f.normal for f in analyse_stability(eq).forces) < 0.0
