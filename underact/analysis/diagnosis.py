@@ -83,10 +83,10 @@ class JointAtStop:
         """One line: which joint, on which stop, and the fix."""
         past = self.value - self.limit
         where = "on" if abs(past) <= _tolerance(self.limit, self.limit, self.unit) else "past"
-        text = (
-            f"joint {self.label!r} is {where} its {self.side} stop {_value(self.limit, self.unit)}"
-            f" (at {_value(self.value, self.unit)})"
-        )
+        limit, value = _value(self.limit, self.unit), _value(self.value, self.unit)
+        text = f"joint {self.label!r} is {where} its {self.side} stop {limit}"
+        if value != limit:  # (where they print alike, the value says nothing more)
+            text += f" (at {value})"
         fixes = []
         if self.squeeze_reached is not None and self.squeeze_reached > 0.0:
             fixes.append(f"a smaller squeeze ({_mm(self.squeeze_reached)} works)")
