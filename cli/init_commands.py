@@ -95,6 +95,7 @@ def _data(sidecar: Any, obj: Any, out: str) -> dict[str, Any]:
             "converged": check.converged,
             "squeeze": check.squeeze,
             "messages": list(check.messages),
+            "works": check.works,
         },
         "units": {
             "length": "m",

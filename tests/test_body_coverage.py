@@ -12,6 +12,8 @@ from lxml import etree
 import underact
 from underact.bodies import body_coverage, rigid_bodies
 from underact.cli.main import main
+from underact.hands import example_robot_data_urdfs
+from underact.init import init_sidecar
 
 FIRST_HAND = Path(__file__).parent / "data" / "first_hand.urdf"
 FIRST_LINKS = (
@@ -146,3 +148,36 @@ def test_a_sweep_says_its_hand_is_unchecked(
     out, err = capsys.readouterr()
     assert code == 0, err
     assert json.loads(out)["unchecked_bodies"] == list(FIRST_LINKS)
+
+
+@pytest.mark.skipif(
+    "allegro_right_hand" not in example_robot_data_urdfs(), reason="example-robot-data missing"
+)
+def test_pairs_through_each_other_at_zero_and_a_pads_whole_body_are_left_out(
+    tmp_path: Path,
+) -> None:
+    """The Allegro hand's crude collision boxes: its palm and its thumb's second link overlap
+    with every joint at zero (by construction: no equilibrium could keep them apart), and its
+    fingertip links are fixed to the last phalanges, whose boxes the object touches where it
+    touches the pad. Both are left out and listed; no other pair is."""
+    sidecar = init_sidecar(
+        "allegro_right_hand",
+        underact.parse_object("sphere:diameter=60mm"),
+        tips=["link_3.0_tip", "link_15.0_tip"],
+        check=False,
+    )
+    path = tmp_path / "allegro.underact.xml"
+    path.write_bytes(sidecar.xml)
+    hand = underact.load_hand("allegro_right_hand", annotations=path)
+    bodies = underact.Grasp(hand, underact.parse_object("sphere:diameter=60mm")).bodies
+    assert bodies is not None
+    reasons = {(e.a, e.b): e.reason for e in bodies.excluded}
+    assert reasons[("palm_link_0", "link_13.0_0")].startswith("through each other by 0.626 mm")
+    assert [k for k, r in reasons.items() if "with every joint at zero" in r] == [
+        ("palm_link_0", "link_13.0_0")
+    ]
+    on_pads = {b for (a, b), r in reasons.items() if r == "on the body of a pad in contact"}
+    assert {"link_3.0_0", "link_15.0_0"} <= on_pads  # the phalanges the tips are fixed to
+    labels = {p.label for p in bodies.pairs}
+    assert "underact_object – link_3.0_0" not in labels
+    assert "underact_object – link_2.0_0" in labels  # the middle phalanx is not the pad's

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +52,12 @@ def test_a_plain_hand_gets_pads_springs_tendons_and_a_grasp_that_works(tmp_path:
     assert [len(t.pulleys) for t in sidecar.assumed_tendons] == [2, 2]
     assert sidecar.direct == ()
     assert sidecar.object_xyz[0] == pytest.approx(0.0, abs=1e-9)  # a symmetric hand
-    assert sidecar.check is not None and sidecar.check.converged, sidecar.check
+    # with the assumed springs the fingertips meet before the default 2 mm squeeze (as
+    # `report` finds them); the check says so, and the squeeze it offers works
+    check = sidecar.check
+    assert check is not None and not check.converged and check.works is not None
+    assert "f1_distal_link_1 – f2_distal_link_1 meet (a body contact)" in check.messages[0]
+    assert f"(--squeeze {math.floor(check.works * 1e5) / 100:g}mm)" in check.messages[-1]
     text = sidecar.xml.decode()
     assert "ASSUMED" in text and "assumed spring" in text and "collision box" in text
     written = tmp_path / "plain.underact.xml"
@@ -59,6 +65,11 @@ def test_a_plain_hand_gets_pads_springs_tendons_and_a_grasp_that_works(tmp_path:
     desc = load_description(plain, annotations=written)
     assert desc.object_xyz == sidecar.object_xyz
     assert [p.name for p in desc.pads] == ["f1_distal_link", "f2_distal_link"]
+    from underact.grasping import initial_grasp
+
+    offered = math.floor(check.works * 1e5) / 1e5  # what the message offers
+    grasp = Grasp(load_hand(plain, annotations=written), parse_object("cylinder:diameter=25mm"))
+    assert initial_grasp(grasp, squeeze=offered).equilibrium.converged
 
 
 def test_pad_normals_face_the_object(tmp_path: Path) -> None:
@@ -73,7 +84,8 @@ def test_the_first_hand_cli_walk_through(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """docs/first-hand.md: init on the blank URDF, then the designer's own actuation kept by a
-    second init, then report and map at default settings."""
+    second init, whose check finds the fingertip boxes meeting short of the default squeeze
+    (as `report` does) and offers the squeeze that works; report and map there."""
     out = tmp_path / "first.underact.xml"
     code, text, err = run(
         capsys, "init", str(BLANK), "--object", "cylinder:diameter=20mm", "--out", str(out)
@@ -112,8 +124,11 @@ def test_the_first_hand_cli_walk_through(
             "--json",
         )[1]
     )
-    assert data["check"]["converged"] and data["assumed"]["springs"] == []
+    check = data["check"]
+    assert not check["converged"] and data["assumed"]["springs"] == []
+    assert "left_distal_link_0 – right_distal_link_0 meet (a body contact)" in check["messages"][0]
     assert data["object_xyz"][1] == pytest.approx(0.0732, abs=1e-3)
+    # the report at the default squeeze fails as the check did, and at the one offered works
     code, text, err = run(
         capsys,
         "report",
@@ -122,14 +137,29 @@ def test_the_first_hand_cli_walk_through(
         str(final),
         "--object",
         "cylinder:diameter=20mm",
-        "--bodies",  # its fingertips meet and lock at this squeeze (see test_bodies.py)
-        "ignore",
+    )
+    assert code == 1 and "Equilibrium NOT found" in text
+    assert "left_distal_link_0 – right_distal_link_0 meet" in text
+    offered = f"{math.floor(check['works'] * 1e5) / 100:g}mm"
+    assert f"(--squeeze {offered})" in check["messages"][-1]
+    code, text, err = run(
+        capsys,
+        "report",
+        str(BLANK),
+        "--annotations",
+        str(final),
+        "--object",
+        "cylinder:diameter=20mm",
+        "--squeeze",
+        offered,
         "--no-design-rules",
         "--json",
     )
     assert code == 0, err
     report = json.loads(text)
     assert report["equilibrium"]["converged"] and report["stability"]["stable"]
+    # only the fingertips have boxes: the palm and proximal links are not checked
+    assert report["bodies"]["unchecked"] == ["palm", "left_proximal_link", "right_proximal_link"]
     code, text, err = run(
         capsys,
         "map",
@@ -138,8 +168,8 @@ def test_the_first_hand_cli_walk_through(
         str(final),
         "--object",
         "cylinder:diameter=20mm",
-        "--bodies",
-        "ignore",
+        "--squeeze",
+        offered,
         "--max-nodes",
         "60",
     )
@@ -261,7 +291,12 @@ def test_allegro_thumb_and_index(tmp_path: Path, capsys: pytest.CaptureFixture[s
     )
     assert [p["shape"] for p in data["pads"]] == ["sphere", "sphere"]
     assert data["pads"][0]["from"] == "collision sphere radius 12 mm"
-    assert data["check"]["converged"]
+    # init places the object by the pads alone: where the index and thumb tips meet the
+    # 60 mm sphere it also rests on the index's proximal phalanx, and the check (with body
+    # contacts, as report solves it) says so instead of calling the grasp one that works
+    check = data["check"]
+    assert check["touched"] and not check["converged"]
+    assert any("underact_object – link_1.0_0 meet (a body contact)" in m for m in check["messages"])
     assert "joint_0.0" in data["assumed"]["direct"]  # an abduction joint keeps its drive
     code, _, err = run(
         capsys,

@@ -2,7 +2,7 @@ r"""Body contacts: hand bodies and the object do not pass through each other (do
 "Body contacts").
 
 Every pair of collision bodies that can touch — geometry on different fingers, a finger and the
-palm, the object and every hand body other than the links of its pads — is a *body pair* with a
+palm, the object and every hand body other than the bodies of its pads — is a *body pair* with a
 gap ``g(q)`` (hpp-fcl's signed distance: negative when they interpenetrate). The equilibrium
 keeps every gap non-negative as a unilateral constraint,
 
@@ -428,6 +428,45 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
                 angle=float(np.arctan2(p[1], p[0])),
             )
     return Feature("point", p, zero, 0.0)
+
+
+#: A hand pair through each other by more than this [m] with every joint at zero is left out
+#: of body contacts (:func:`_overlapping_at_zero`).
+OVERLAP_AT_ZERO = 1e-6
+
+
+def _overlapping_at_zero(
+    model: pin.Model, geometry: pin.GeometryModel, pairs: Sequence[tuple[int, int]]
+) -> dict[tuple[int, int], float]:
+    """The pairs of geometry objects ``pairs`` through each other by more than
+    :data:`OVERLAP_AT_ZERO` in the configuration the URDF draws (every joint coordinate 0,
+    clamped into its limits), with their signed distances [m]: crude collision boxes that
+    overlap there (the Allegro hand's palm and the second link of its thumb, 0.6 mm) are in
+    contact by construction, like neighbours across a joint."""
+    import coal
+
+    if not pairs:
+        return {}
+    q0 = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
+    data, gdata = model.createData(), geometry.createData()
+    pin.updateGeometryPlacements(model, data, geometry, gdata, q0)
+    objects = geometry.geometryObjects
+    out = {}
+    for i, j in pairs:
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        request.enable_signed_distance = True
+        ta, tb = gdata.oMg[i], gdata.oMg[j]
+        depth = coal.distance(
+            objects[i].geometry,
+            coal.Transform3s(ta.rotation, ta.translation),
+            objects[j].geometry,
+            coal.Transform3s(tb.rotation, tb.translation),
+            request,
+            result,
+        )
+        if depth < -OVERLAP_AT_ZERO:
+            out[(i, j)] = float(depth)
+    return out
 
 
 def _no_hull_reason(mesh: Any) -> str:
@@ -1050,14 +1089,29 @@ class BodyContacts:
                     across_a_joint.append((i, j))
                 else:
                     candidates.append((i, j, la, lb, "hand"))
-        pads = set(pad_links)
+        # geometry through each other where the URDF draws the hand (every joint at zero, within
+        # its limits) overlaps by construction: no equilibrium could keep it apart
+        overlapping = _overlapping_at_zero(model, geometry, [(i, j) for i, j, *_ in candidates])
+        excluded += [
+            ExcludedPair(
+                names[i],
+                names[j],
+                f"through each other by {-depth * 1e3:.3g} mm with every joint at zero (the "
+                "URDF's geometry overlaps by construction)",
+            )
+            for (i, j), depth in overlapping.items()
+        ]
+        candidates = [c for c in candidates if (c[0], c[1]) not in overlapping]
+        # the pads' rigid bodies (a pad's link and the links fixed to it: the Allegro's fingertip
+        # links are fixed to its last phalanges, whose geometry the object touches at the pad)
+        pads = {root(link) if link in body else link for link in pad_links}
         k_obj = count
         for i in range(count):
             if not usable[i]:
                 continue
-            if link_of[i] in pads:
+            if body_of[i] in pads:
                 excluded.append(
-                    ExcludedPair(OBJECT_GEOMETRY, names[i], "on the link of a pad in contact")
+                    ExcludedPair(OBJECT_GEOMETRY, names[i], "on the body of a pad in contact")
                 )
             else:
                 candidates.append((k_obj, i, "object", link_of[i], "object"))

@@ -105,15 +105,19 @@ class GraspCheck:
 
     Attributes:
         touched: The tendons brought every pad onto the object at ``object_xyz``.
-        converged: The initial grasp at the default squeeze reached an equilibrium.
-        squeeze: That squeeze [m].
+        converged: The initial grasp at the default squeeze reached an equilibrium, with body
+            contacts as ``report`` solves it.
+        squeeze: That squeeze [m, or rad for angle inputs].
         messages: What stood in the way, in physical terms (empty when it worked).
+        works: Where it did not converge, a smaller squeeze that reaches an equilibrium (the
+            largest the continuation reached), or ``None``.
     """
 
     touched: bool
     converged: bool
     squeeze: float
     messages: tuple[str, ...] = ()
+    works: float | None = None
 
 
 @dataclass(frozen=True)
@@ -946,9 +950,10 @@ def _without_annotations(urdf: bytes) -> bytes:
 def _check(
     path: Path, desc: HandDescription, xml: bytes, obj: ObjectShape, touched: bool
 ) -> GraspCheck:
-    """Load the sidecar back and solve the initial grasp at the default squeeze."""
-    from underact.analysis.diagnosis import diagnose
-    from underact.grasping import DEFAULT_SQUEEZE, initial_grasp
+    """Load the sidecar back and solve the initial grasp at the default squeeze, with body
+    contacts as ``report`` solves it (fingers that meet before the squeeze is reached are a
+    cause, as a joint on its stop is)."""
+    from underact.grasping import DEFAULT_SQUEEZE, initial_grasp, physical_causes
 
     with tempfile.TemporaryDirectory() as folder:
         sidecar = Path(folder) / "check.underact.xml"
@@ -958,7 +963,7 @@ def _check(
             # sidecar on the URDF without them
             path = Path(folder) / "plain.urdf"
             path.write_bytes(_without_annotations(desc.urdf_xml))
-        grasp = Grasp(HandModel(read_description(path, annotations=sidecar)), obj, bodies="ignore")
+        grasp = Grasp(HandModel(read_description(path, annotations=sidecar)), obj)
     try:
         result = initial_grasp(grasp, require=False)
     except GraspError as exc:
@@ -967,9 +972,10 @@ def _check(
         return GraspCheck(touched, False, DEFAULT_SQUEEZE, (str(exc),))
     if result.equilibrium.converged:
         return GraspCheck(True, True, DEFAULT_SQUEEZE)
-    works = None
+    # a squeeze that works: the largest the continuation reached, else halve until one holds
+    works = result.squeeze_reached if result.squeeze_reached > 0.0 else None
     squeeze = DEFAULT_SQUEEZE
-    for _ in range(4):  # a squeeze that works: halve until the grasp holds
+    for _ in range(4 if works is None else 0):
         squeeze /= 2
         try:
             if initial_grasp(grasp, squeeze=squeeze, require=False).equilibrium.converged:
@@ -977,8 +983,28 @@ def _check(
                 break
         except (UnderactError, np.linalg.LinAlgError):
             break
-    causes = diagnose(grasp, result.equilibrium.q, squeeze_reached=works).messages()
-    return GraspCheck(True, False, DEFAULT_SQUEEZE, tuple(causes) or ("no physical cause found",))
+    failed = result.equilibrium
+    causes = physical_causes(grasp, failed.q, squeeze_reached=works, held=failed.problem.bodies)
+    if works is not None and not any("works" in cause for cause in causes):
+        causes = (*causes, _squeeze_that_works(works, grasp))
+    return GraspCheck(
+        True, False, DEFAULT_SQUEEZE, tuple(causes) or ("no physical cause found",), works
+    )
+
+
+def _squeeze_that_works(squeeze: float, grasp: Grasp) -> str:
+    """The fix of a squeeze too deep: the largest that reached an equilibrium, as an option."""
+    from underact.grasping import input_dimension
+
+    if input_dimension(grasp.hand) == "angle":
+        return (
+            f"fix: a smaller squeeze: an equilibrium exists up to {squeeze:.4g} rad "
+            f"(--squeeze {math.floor(squeeze * 1e4) / 1e4:g}rad)"
+        )
+    return (
+        f"fix: a smaller squeeze: an equilibrium exists up to {squeeze * 1e3:.4g} mm "
+        f"(--squeeze {math.floor(squeeze * 1e5) / 100:g}mm)"
+    )
 
 
 def _document(
