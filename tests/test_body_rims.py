@@ -323,3 +323,119 @@ def test_the_tripods_fingertips_meeting_rim_to_side_match_hpp_fcl(
         worst_new = max(worst_new, abs(v @ hess @ v - second))
         worst_old = max(worst_old, abs(v @ old @ v - second))
     assert worst_new < 2e-4 < 1e-3 < worst_old  # |∇²g| ≈ 0.02 m/rad²
+
+
+# ------------------------------------------------------------------ a witness off the rim
+def test_a_witness_just_inside_the_rim_with_a_rims_normal_is_on_the_rim() -> None:
+    """GJK's witness on a curved surface lies on a chord of support points, inside the surface
+    by the chord's sagitta (2.5e-7 m measured on the tripod's fingertips, beyond FEATURE_TOL):
+    with a normal that only the rim has (radial and axial components both well above zero),
+    it is the rim — not the cap (whose plane-point gap with that normal was 1.4 mm off) nor a
+    vertex inside the cylinder; a normal along the cap's or the side's is theirs."""
+    cylinder = coal.Cylinder(0.01, 0.016)  # radius 10 mm, half-length 8 mm
+    theta, inside = 0.9, 2.5e-7
+    radial = np.array([np.cos(theta), np.sin(theta), 0.0])
+    rim_normal = _unit(radial + np.array([0.0, 0.0, 2.0]))
+    on_cap = (0.01 - inside) * radial + np.array([0.0, 0.0, 0.008])  # on the cap plane
+    below = (0.01 - inside) * radial + np.array([0.0, 0.0, 0.008 - inside])  # on neither
+    on_side = 0.01 * radial + np.array([0.0, 0.0, 0.008 - inside])  # on the side
+    for p in (on_cap, below, on_side):
+        rim = feature_of(cylinder, p, rim_normal)
+        assert rim.kind == "circle" and rim.ring == 0.01
+        np.testing.assert_allclose(rim.origin, [0.0, 0.0, 0.008])
+        assert rim.angle == pytest.approx(theta)
+    assert feature_of(cylinder, on_cap, np.array([0.0, 0.0, 1.0])).kind == "plane"
+    assert feature_of(cylinder, on_side, radial).kind == "line"
+    # inside the side or the cap away from the rim, with their normal: theirs (was: a vertex
+    # inside the cylinder at the witness)
+    side = feature_of(cylinder, (0.01 - inside) * radial, radial)
+    assert side.kind == "line" and side.radius == 0.01
+    np.testing.assert_allclose(side.origin, 0.0, atol=1e-15)
+    inner = 0.004 * radial + np.array([0.0, 0.0, 0.008 - inside])
+    cap = feature_of(cylinder, inner, np.array([0.0, 0.0, 1.0]))
+    assert cap.kind == "plane"
+    np.testing.assert_allclose(cap.direction, [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(cap.origin, [*inner[:2], 0.008], rtol=0, atol=1e-15)
+    # off the side with a normal that is not the side's: no feature there, the witness
+    assert feature_of(cylinder, (0.01 - inside) * radial, rim_normal).kind == "point"
+    far = 0.009 * radial + np.array([0.0, 0.0, 0.008])  # 1 mm in from the rim: the cap
+    assert feature_of(cylinder, far, rim_normal).kind == "plane"
+
+
+#: A configuration of the tripod's body map (ihy-tripod, 40 mm sphere, point contacts: the
+#: node (−6, −7, −6) of the ±2 mm map of 0.25 mm steps) where the SQP's line search stalled,
+#: and its last step: ``f1_distal_link_1 – f2_distal_link_1`` holds, rim (f2's fingertip) to
+#: side (f1's), 37 nm apart; 2·10⁻⁸ of the step further hpp-fcl's witness on the rim lies
+#: 1.04·10⁻⁷ m inside the side, which named it a cap and made the gap −1.41 mm.
+_STALLED_Q = np.array(
+    [
+        2.8518951666515935e-01, 8.9722905272951881e-01, 2.6751512611502359e-01,
+        -2.1696751669164011e-03, 2.7817530285165559e-01, 9.7090621138639810e-01,
+        2.1400247479778792e-01, -6.3112485938814859e-03, 2.8227450180222091e-01,
+        9.0340202537343761e-01, 1.7814096201437088e-01, -2.1956220836797818e-03,
+        -6.2872759357933863e-05, 8.6070327524909504e-05, 6.7837780523045413e-02,
+        -1.6042738684672334e-02, -1.1264322187240753e-02, 3.9105431026112923e-11,
+        9.9980785433059949e-01,
+    ]
+)  # fmt: skip
+_STALLED_STEP = np.array(
+    [
+        5.1801696733326531e-07, -1.0969771054067608e-06, -8.4548370736158547e-08,
+        2.9214174035306665e-05, -2.0676832176596397e-06, 4.3786232791120211e-06,
+        -6.8507055469899046e-05, -9.8030559533293001e-06, 4.6571499940395905e-07,
+        -9.8622000297973708e-07, 1.3584497969008614e-05, 2.3983026941781596e-06,
+        9.5577790699183720e-09, 1.1357348598758252e-08, -6.8390959537422583e-08,
+        -3.2390287592723673e-06, 3.2814758309091074e-06, 8.9068186537678039e-08,
+    ]
+)  # fmt: skip
+
+
+def _rim_to_side(bodies: Any, k: int, q_pin: np.ndarray) -> float:
+    """The distance [m] of pair ``k``'s second cylinder's rim (the cap nearer the first) from
+    the first's side, independently of hpp-fcl and of the gap models: the rim sampled at 2·10⁵
+    angles, each point's distance from the first's axis segment less its radius, the least
+    refined by a parabola through it and its neighbours."""
+    i, j = bodies._ends[k]
+    pin.updateGeometryPlacements(
+        bodies.model, bodies._data, bodies.geometry, bodies._geometry_data, q_pin
+    )
+    ma, mb = bodies._geometry_data.oMg[i], bodies._geometry_data.oMg[j]
+    sa, sb = bodies._shapes[i], bodies._shapes[j]
+    axis, centre = ma.rotation[:, 2], ma.translation
+    cap = np.sign((centre - mb.translation) @ mb.rotation[:, 2])
+    rim_centre = mb.translation + cap * sb.halfLength * mb.rotation[:, 2]
+
+    def distance(theta: np.ndarray) -> np.ndarray:
+        c = rim_centre + sb.radius * (
+            np.cos(theta)[:, None] * mb.rotation[:, 0] + np.sin(theta)[:, None] * mb.rotation[:, 1]
+        )
+        s = np.clip((c - centre) @ axis, -sa.halfLength, sa.halfLength)
+        far = np.linalg.norm(c - centre - s[:, None] * axis, axis=1) - sa.radius
+        assert np.abs(s[int(np.argmin(far))]) < sa.halfLength  # the nearest on a's side
+        return np.asarray(far)
+
+    theta = np.linspace(-np.pi, np.pi, 200_000, endpoint=False)
+    f = distance(theta)
+    m = int(np.argmin(f))
+    h = theta[1] - theta[0]
+    lo, mid, hi = distance(theta[m] + np.array([-h, 0.0, h]))
+    return float(mid - (hi - lo) ** 2 / (8.0 * (hi - 2.0 * mid + lo)))
+
+
+def test_the_tripods_stalled_rim_gap_is_continuous_and_the_true_distance() -> None:
+    """Along the stalled step of the tripod's node (−6, −7, −6) the held gap is continuous
+    (it jumped by 1.4 mm at a step of 7·10⁻¹⁰ rad, the witness just inside the rim taken as
+    the cap) and is the rim-to-side distance sampled independently."""
+    hand = underact.load_hand("ihy-tripod")
+    grasp = underact.Grasp(hand, underact.parse_object("sphere:diameter=40mm"), "point")
+    bodies = grasp.bodies
+    k = [p.label for p in bodies.pairs].index("f1_distal_link_1 – f2_distal_link_1")
+    gaps = []
+    for t in (0.0, 1e-8, 2e-8, 1e-7, 1e-5, 1e-3):
+        q_pin = grasp.to_pinocchio(grasp.integrate(_STALLED_Q, t * _STALLED_STEP))
+        gaps.append(float(bodies.gap_values(q_pin, [k])[0]))
+        assert bodies.touching([k], bodies.active_distances(q_pin, bodies.groups[k]).gap) == [k]
+        assert abs(gaps[-1] - _rim_to_side(bodies, k, q_pin)) < 1e-12
+    assert abs(gaps[0] - 3.6947e-8) < 1e-12
+    # 10⁻⁵ of the step moves the gap by 4·10⁻¹³ m, all of it by 4·10⁻¹¹ m (was: 1.4 mm)
+    assert np.abs(np.diff(gaps[:5])).max() < 1e-12 and abs(gaps[5] - gaps[0]) < 1e-10

@@ -87,6 +87,15 @@ MAX_HULL_VERTICES = 100_000
 #: differ by less than this (``1 − n₁·n₂``; the coplanar triangles of float32 STL boxes and
 #: prisms differ by at most 1.1·10⁻¹⁶, the nearest distinct faces of a 16-sided prism by 0.076).
 _COPLANAR_TOL = 1e-9
+#: How far [m] a witness point may lie from a cylinder's rim (from its side and its cap) and
+#: be on it, when the normal is one that only the rim has (a component above :data:`_RIM_TOL`
+#: of its length both along the rim's radius and along the cap's normal); likewise from the
+#: side or the cap, with a normal along theirs to within :data:`_RIM_TOL`. GJK's witness on a
+#: curved surface is a convex combination of support points, on a chord inside the surface by
+#: its sagitta: on the tripod's 10.475 mm distal cylinders up to 2.5·10⁻⁷ m inside the side,
+#: beyond :data:`FEATURE_TOL` (measured), which named the rim a cap and put a 1.4 mm jump in
+#: the gap (docs/derivations.md, "Body contacts").
+_RIM_REACH = 1e-5
 #: Newton steps on the rim's angle at most, and the largest step [rad].
 _RIM_STEPS = 30
 _RIM_MAX_STEP = 0.5
@@ -370,7 +379,12 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
     :data:`_RIM_TOL` (the rim about flat on what it touches: every rim point about equally
     close); that rim and any other shape are taken as a vertex at the witness point: exact to
     first order, the curvature term then misses the rim's or the surface's own curvature
-    (docs/derivations.md, "Body contacts").
+    (docs/derivations.md, "Body contacts"). GJK's witness on a cylinder can lie inside it by a
+    chord's sagitta, beyond :data:`FEATURE_TOL`: a normal only the rim has (components above
+    :data:`_RIM_TOL` of its length along the rim's radius and along the cap's normal) at a
+    witness within :data:`_RIM_REACH` of the rim is the rim, and a witness on neither side nor
+    cap but within :data:`_RIM_REACH` of one, its normal along that one's to within
+    :data:`_RIM_TOL`, is on it.
     """
     import coal
 
@@ -410,13 +424,29 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
     if isinstance(shape, coal.Cylinder):
         r, h = float(shape.radius), float(shape.halfLength)
         radial = float(np.hypot(p[0], p[1]))
-        side = abs(radial - r) <= FEATURE_TOL and float(np.hypot(n[0], n[1])) > _NORMAL_TOL
-        cap = abs(abs(p[2]) - h) <= FEATURE_TOL and n[2] * np.sign(p[2]) > _NORMAL_TOL
-        if side and not cap:
+        n_radial, n_axial = float(np.hypot(n[0], n[1])), float(n[2] * np.sign(p[2]))
+        side = abs(radial - r) <= FEATURE_TOL and n_radial > _NORMAL_TOL
+        cap = abs(abs(p[2]) - h) <= FEATURE_TOL and n_axial > _NORMAL_TOL
+        bound = _RIM_TOL * float(np.linalg.norm(n))
+        # a normal only the rim has, at a witness near the rim (GJK's, up to a chord's
+        # sagitta inside the surface): the rim, whatever FEATURE_TOL says of side and cap
+        rim = (
+            n_radial > bound
+            and n_axial > bound
+            and abs(radial - r) <= _RIM_REACH
+            and abs(abs(p[2]) - h) <= _RIM_REACH
+        )
+        if not (side or cap or rim):  # a witness off the surface by up to a chord's sagitta:
+            # on the side or the cap if the normal is theirs (to within _RIM_TOL)
+            side = abs(radial - r) <= _RIM_REACH and abs(p[2]) < h and abs(n[2]) <= bound
+            cap = abs(abs(p[2]) - h) <= _RIM_REACH and radial < r and n_radial <= bound
+            side, cap = side and n_radial > bound, cap and n_axial > bound
+        if side and not cap and not rim:
             return Feature("line", np.array([0.0, 0.0, p[2]]), axis_z, r)
-        if cap and not side:
-            return Feature("plane", p.copy(), np.copysign(1.0, p[2]) * axis_z, 0.0)
-        if side and cap and float(np.hypot(n[0], n[1])) > _RIM_TOL * float(np.linalg.norm(n)):
+        if cap and not side and not rim:  # (the witness moved onto the cap's plane)
+            origin = np.array([p[0], p[1], np.copysign(h, p[2])])
+            return Feature("plane", origin, np.copysign(1.0, p[2]) * axis_z, 0.0)
+        if rim or (side and cap and n_radial > bound):
             return Feature(
                 "circle",
                 np.array([0.0, 0.0, np.copysign(h, p[2])]),
