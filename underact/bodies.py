@@ -1171,10 +1171,15 @@ class BodyContacts:
         fa_s = feature_of(self._shapes[i], wa_s, na_s)
         fb_s = feature_of(self._shapes[j], wb_s, -(normal @ rb))
         sign = 0.0
-        if fa_s.kind == "line" and fb_s.kind == "line":
-            v = _cross(ra @ fa_s.direction, rb @ fb_s.direction)
-            if float(np.sqrt(v @ v)) > 1e-9:
-                sign = 1.0 if float(v @ normal) >= 0.0 else -1.0
+        if fa_s.kind == "line" and fb_s.kind == "line":  # sign((u_a × u_b)·n), in floats
+            (a0, a1, a2), (b0, b1, b2) = (
+                (ra @ fa_s.direction).tolist(),
+                (rb @ fb_s.direction).tolist(),
+            )
+            v0, v1, v2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+            if math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 1e-9:
+                n0, n1, n2 = normal.tolist()
+                sign = 1.0 if v0 * n0 + v1 * n1 + v2 * n2 >= 0.0 else -1.0
         if world:  # the model on world values (the geometry placements of this configuration)
             fa, fb, wb = _moved(fa_s, ra, ta), _moved(fb_s, rb, tb), pb
             na, wa = normal, pa
@@ -1569,8 +1574,34 @@ def _batch_axis(state: KinematicState, a: FloatArray) -> FloatArray:
     return a if state.shape else a[None]
 
 
+@dataclass
+class _FramesRead:
+    """The frames the rows of a batch read, gathered from its state once: rotations
+    ``(F, B, 3, 3)``, positions ``(F, B, 3)``, (order ≥ 1) Jacobians ``(F, B, 6, nv)``, and
+    each frame's place among them (``slot[frame]``)."""
+
+    slot: NDArray[np.intp]
+    rot: FloatArray
+    pos: FloatArray
+    jac: FloatArray | None
+
+    @classmethod
+    def of(
+        cls, state: KinematicState, geoms: Sequence[Sequence[PairGeometry]], order: int
+    ) -> _FramesRead:
+        read = list(dict.fromkeys(f for row in geoms for pg in row for f in pg.frames))
+        slot = np.zeros(max(read, default=0) + 1, dtype=np.intp)
+        slot[read] = np.arange(len(read))
+
+        def table(of: Any) -> FloatArray:
+            return np.stack([_batch_axis(state, of(f)) for f in read]) if read else np.zeros(0)
+
+        jac = table(state.jacobian) if order else None
+        return cls(slot, table(state.rotation), table(state.position), jac)
+
+
 def _case_items(
-    state: KinematicState,
+    read: _FramesRead,
     geoms: Sequence[Sequence[PairGeometry]],
     entries: list[tuple[int, int]],
     order: int = 1,
@@ -1587,26 +1618,23 @@ def _case_items(
     their items' world values ``(k, N, 3)``, (``order ≥ 1``) Jacobians ``(k, N, 3, nv)``,
     frames ``(k, N)``, values in their frames ``l`` ``(k, N, 3)`` and which are points
     ``(k,)``: ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a
-    frame, ``R l`` and ``−[R l]× J_ω`` of a vector, every item of every entry at once (the
-    frames read gathered from the state once per case)."""
+    frame, ``R l`` and ``−[R l]× J_ω`` of a vector, every item of every entry at once (from
+    the frames ``read``)."""
     pgs = [geoms[b][r] for b, r in entries]
     models = [pg.model for pg in pgs]
     rows = np.array([b for b, _ in entries], dtype=np.intp)
     frames = np.array([pg.item_frames for pg in pgs], dtype=np.intp).T  # (k, N)
     local = np.ascontiguousarray(np.array([pg.item_locals for pg in pgs]).swapaxes(0, 1))
     point = pgs[0].item_points  # (k,): which items are points (the same in a case)
-    read = list(dict.fromkeys(frames.ravel().tolist()))
-    slot = np.empty(max(read) + 1, dtype=np.intp)
-    slot[read] = np.arange(len(read))
-    at = (slot[frames], rows)  # each item's frame among those read, and its configuration
-    rot = np.stack([_batch_axis(state, state.rotation(f)) for f in read])[at]
-    r = matvec(rot, local)  # (k, N, 3)
+    at = (read.slot[frames], rows)  # each item's frame among those read, and its configuration
+    r = matvec(read.rot[at], local)  # (k, N, 3)
     x = r.copy()
     if point.any():
-        x[point] += np.stack([_batch_axis(state, state.position(f)) for f in read])[at][point]
+        x[point] += read.pos[at][point]
     if not order:
         return models, rows, x, None, frames, local, point
-    jac = np.stack([_batch_axis(state, state.jacobian(f)) for f in read])[at]  # (k, N, 6, nv)
+    assert read.jac is not None
+    jac = read.jac[at]  # (k, N, 6, nv)
     jx = -cross_matrix(r) @ jac[..., 3:, :]  # ω × r
     if point.any():
         jx[point] += jac[point][..., :3, :]
@@ -1631,8 +1659,11 @@ def _evaluate_rows(
     gap = np.zeros((len(geoms), k))
     jac = np.zeros((len(geoms), k, state.nv) if order else (0,))
     cases = []
-    for case, entries in _by_case(geoms).items():
-        models, rows, x, jx, frames, local, point = _case_items(state, geoms, entries, order)
+    by_case = _by_case(geoms)
+    read = _FramesRead.of(state, geoms, order) if by_case else None
+    for case, entries in by_case.items():
+        assert read is not None
+        models, rows, x, jx, frames, local, point = _case_items(read, geoms, entries, order)
         value, grad, hess = _case_derivatives(case, models, list(x), order)
         slots = np.array([r for _, r in entries], dtype=np.intp)
         gap[rows, slots] = value
