@@ -1,12 +1,13 @@
 """The body rows of a batch assembled at once equal the rows taken one at a time.
 
 :func:`underact.bodies._case_items` gathers every item of every row of a gap case in one
-pass, and :func:`underact.bodies._curvature_rows` contracts the second-derivative terms of
-each frame in layers (one term per configuration each): checked here against the curvature
-of each row alone (:func:`~underact.bodies.gap_hessian`), weighted by its multiplier, on
-batches whose configurations hold different numbers of pairs on shared frames, with some
-multipliers zero (those rows read nothing), for the pinch (plane–point, point–line) and the
-tripod (rims against the sphere)."""
+pass (the frames read taken from the state once, :class:`underact.bodies._FramesRead`), and
+:func:`underact.bodies._curvature_rows` contracts the second-derivative terms of each frame
+once: checked here against the curvature of each row alone
+(:func:`~underact.bodies.gap_hessian`), weighted by its multiplier, on batches whose
+configurations hold different numbers of pairs on shared frames, with some multipliers zero
+(those rows read nothing), for the pinch (plane–point, point–line) and the tripod (rims
+against the sphere)."""
 
 from __future__ import annotations
 

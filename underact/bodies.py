@@ -33,6 +33,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -911,18 +912,21 @@ class PairGeometry:
     pair: BodyPair
     frames: tuple[int, int]
     model: GapModel
-    #: The frame each item of the model is fixed in, (k,).
-    item_frames: tuple[int, ...] = field(init=False, repr=False)
-    #: The items' coordinates in their frames, (k, 3).
-    item_locals: FloatArray = field(init=False, repr=False)
-    #: Which items are points (the others vectors), (k,).
-    item_points: NDArray[np.bool_] = field(init=False, repr=False)
 
-    def __post_init__(self) -> None:
-        items = self.model.items
-        self.item_frames = tuple(self.frames[it.side] for it in items)
-        self.item_locals = np.array([it.local for it in items], dtype=float)
-        self.item_points = np.array([it.point for it in items], dtype=bool)
+    @cached_property
+    def item_frames(self) -> tuple[int, ...]:
+        """The frame each item of the model is fixed in, (k,)."""
+        return tuple(self.frames[it.side] for it in self.model.items)
+
+    @cached_property
+    def item_locals(self) -> FloatArray:
+        """The items' coordinates in their frames, (k, 3)."""
+        return np.array([it.local for it in self.model.items], dtype=float)
+
+    @cached_property
+    def item_points(self) -> NDArray[np.bool_]:
+        """Which items are points (the others vectors), (k,)."""
+        return np.array([it.point for it in self.model.items], dtype=bool)
 
 
 @dataclass
@@ -1521,8 +1525,6 @@ class _CaseRows:
     slots: NDArray[np.intp]  # (N,) its place among its configuration's rows
     models: list[GapModel]
     frames: NDArray[np.intp]  # (k, N) the frame each item is fixed in
-    local: FloatArray  # (k, N, 3) each item in its frame
-    points: NDArray[np.bool_]  # (k,) which items are points (the others vectors)
     grad: FloatArray  # (N, k, 3)
     hess: FloatArray | None  # (N, 3k, 3k), order 2
     jac: FloatArray  # (N, 3k, nv), the items' Jacobians
@@ -1605,19 +1607,10 @@ def _case_items(
     geoms: Sequence[Sequence[PairGeometry]],
     entries: list[tuple[int, int]],
     order: int = 1,
-) -> tuple[
-    list[GapModel],
-    NDArray[np.intp],
-    FloatArray,
-    FloatArray | None,
-    NDArray[np.intp],
-    FloatArray,
-    NDArray[np.bool_],
-]:
+) -> tuple[list[GapModel], NDArray[np.intp], FloatArray, FloatArray | None, NDArray[np.intp]]:
     """The models of ``entries`` (one case, ``k`` items each), their configurations (N,), and
-    their items' world values ``(k, N, 3)``, (``order ≥ 1``) Jacobians ``(k, N, 3, nv)``,
-    frames ``(k, N)``, values in their frames ``l`` ``(k, N, 3)`` and which are points
-    ``(k,)``: ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a
+    their items' world values ``(k, N, 3)``, (``order ≥ 1``) Jacobians ``(k, N, 3, nv)`` and
+    frames ``(k, N)``: ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a
     frame, ``R l`` and ``−[R l]× J_ω`` of a vector, every item of every entry at once (from
     the frames ``read``)."""
     pgs = [geoms[b][r] for b, r in entries]
@@ -1632,13 +1625,13 @@ def _case_items(
     if point.any():
         x[point] += read.pos[at][point]
     if not order:
-        return models, rows, x, None, frames, local, point
+        return models, rows, x, None, frames
     assert read.jac is not None
     jac = read.jac[at]  # (k, N, 6, nv)
     jx = -cross_matrix(r) @ jac[..., 3:, :]  # ω × r
     if point.any():
         jx[point] += jac[point][..., :3, :]
-    return models, rows, x, jx, frames, local, point
+    return models, rows, x, jx, frames
 
 
 def _evaluate_rows(
@@ -1663,7 +1656,7 @@ def _evaluate_rows(
     read = _FramesRead.of(state, geoms, order) if by_case else None
     for case, entries in by_case.items():
         assert read is not None
-        models, rows, x, jx, frames, local, point = _case_items(read, geoms, entries, order)
+        models, rows, x, jx, frames = _case_items(read, geoms, entries, order)
         value, grad, hess = _case_derivatives(case, models, list(x), order)
         slots = np.array([r for _, r in entries], dtype=np.intp)
         gap[rows, slots] = value
@@ -1671,7 +1664,7 @@ def _evaluate_rows(
             assert grad is not None and jx is not None
             J = jx.swapaxes(0, 1).reshape(len(rows), -1, state.nv)  # (N, 3k, nv)
             jac[rows, slots] = (grad.reshape(len(rows), 1, -1) @ J)[:, 0]
-            cases.append(_CaseRows(rows, slots, models, frames, local, point, grad, hess, J))
+            cases.append(_CaseRows(rows, slots, models, frames, grad, hess, J))
     return gap, jac, cases
 
 
@@ -1680,81 +1673,37 @@ def _curvature_rows(
 ) -> FloatArray:
     """``Σ_k ν_k ∇²g_k`` (…, nv, nv) at the ``n_conf`` configurations of an order-2 ``state``
     of the rows ``cases`` (:func:`_evaluate_rows` at order 2), ``nu`` (…, k) (see
-    :meth:`BodyContacts.batch_curvature`).
-
-    The second-derivative terms ``ν ∂φ/∂x_i · ∇²x_i`` go to one contraction of each frame's
-    kinematic Hessian (:meth:`~underact.kinematics.KinematicState.weighted_second_derivative`)
-    in *layers* that hold at most one term of each configuration, its ``j``-th in the order
-    case, item, row slot; the points' translation parts as one origin term after them. Each
-    configuration's sums are those of its terms one by one, in that order."""
+    :meth:`BodyContacts.batch_curvature`)."""
     nv = state.nv
     weights = np.asarray(nu, dtype=float).reshape(n_conf, -1)
     out = np.zeros((n_conf, nv, nv))
-    # every term (case, item, row of the case with a weight): its frame, configuration,
-    # order among the terms of its frame and configuration, item, weighted gradient, kind
-    frame_l, conf_l, key_l, local_l, weight_l, point_l = [], [], [], [], [], []
-    place: dict[int, tuple[int, int, int]] = {}  # each frame's place in the sum over frames
-    width = weights.shape[1] + 1
-    for ci, c in enumerate(cases):
+    # the second-derivative terms of each frame, (local, weight, point) with a batch axis:
+    # one per (case, item, row slot, point), where each configuration appears once
+    terms: dict[int, list[tuple[FloatArray, FloatArray, bool]]] = {}
+    for c in cases:
         w = weights[c.rows, c.slots]
         if not np.any(w):
             continue
         assert c.hess is not None
         J = c.jac
         np.add.at(out, c.rows, w[:, None, None] * (J.swapaxes(-1, -2) @ c.hess @ J))
-        live = np.flatnonzero(w != 0.0)
-        seen: dict[int, int] = {}
-        rank = np.array([seen.setdefault(s, len(seen)) for s in c.slots.tolist()])[live]
-        k = len(c.points)
         wg = w[:, None, None] * c.grad  # (N, k, 3)
-        frames = c.frames[:, live]  # (k, L)
-        for i, (every, held) in enumerate(zip(c.frames.tolist(), frames.tolist(), strict=True)):
-            held_set = set(held)
-            for n, f in enumerate(dict.fromkeys(every)):
-                if f in held_set:
-                    place.setdefault(f, (ci, i, n))
-        frame_l.append(frames.ravel())
-        conf_l.append(np.tile(c.rows[live], k))
-        key_l.append(((ci * 64 + np.arange(k)[:, None]) * width + rank).ravel())
-        local_l.append(c.local[:, live].reshape(-1, 3))
-        weight_l.append(wg[live].swapaxes(0, 1).reshape(-1, 3))
-        point_l.append(np.repeat(c.points, live.size))
-    if frame_l:
-        frame, conf, key = np.concatenate(frame_l), np.concatenate(conf_l), np.concatenate(key_l)
-        order = np.lexsort((key, conf, frame))
-        frame, conf = frame[order], conf[order]
-        local, weight = np.concatenate(local_l)[order], np.concatenate(weight_l)[order]
-        point = np.concatenate(point_l)[order]
-        n_terms = len(order)
-        count = np.arange(n_terms)
-        new = np.ones(n_terms, dtype=bool)
-        new[1:] = (frame[1:] != frame[:-1]) | (conf[1:] != conf[:-1])
-        layer = count - np.maximum.accumulate(np.where(new, count, 0))
-        starts = np.flatnonzero(np.concatenate([[True], frame[1:] != frame[:-1]]))
-        ends = np.append(starts[1:], n_terms)
-        segment = {
-            int(frame[a]): (a, b) for a, b in zip(starts.tolist(), ends.tolist(), strict=True)
-        }
-        for f in sorted(place, key=place.__getitem__):
-            a, b = segment[f]
-            lay, cf = layer[a:b], conf[a:b]
-            n_layers = int(lay.max()) + 1
-            ls, ws = np.zeros((2, n_layers, n_conf, 3))
-            ls[lay, cf], ws[lay, cf] = local[a:b], weight[a:b]
-            each: list[tuple[FloatArray | None, FloatArray, bool]] = [
-                (ls[j], ws[j], False) for j in range(n_layers)
-            ]
-            pt = point[a:b]
-            if pt.any():  # the translation parts, summed in the terms' order
-                ps = np.zeros((n_layers, n_conf, 3))
-                ps[lay[pt], cf[pt]] = weight[a:b][pt]
-                total = ps[0].copy()
-                for j in range(1, n_layers):
-                    total += ps[j]
-                each.append((None, total, True))
-            if not state.shape:
-                each = [(None if lc is None else lc[0], wt[0], p) for lc, wt, p in each]
-            out += _batch_axis(state, state.weighted_second_derivative(f, each))
+        for i, first in enumerate(c.models[0].items):
+            frames = c.frames[i]
+            for f in dict.fromkeys(frames.tolist()):
+                for s in dict.fromkeys(c.slots.tolist()):
+                    sel = np.flatnonzero((frames == f) & (c.slots == s) & (w != 0.0))
+                    if not sel.size:
+                        continue
+                    local = np.zeros((n_conf, 3))
+                    weight = np.zeros((n_conf, 3))
+                    local[c.rows[sel]] = [c.models[n].items[i].local for n in sel.tolist()]
+                    weight[c.rows[sel]] = wg[sel, i]
+                    terms.setdefault(f, []).append((local, weight, first.point))
+    for frame, each in terms.items():
+        if not state.shape:
+            each = [(local[0], weight[0], point) for local, weight, point in each]
+        out += _batch_axis(state, state.weighted_second_derivative(frame, each))
     out = 0.5 * (out + out.swapaxes(-1, -2))
     return out if state.shape else out[0]
 
