@@ -33,6 +33,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -981,6 +982,21 @@ class PairGeometry:
     frames: tuple[int, int]
     model: GapModel
 
+    @cached_property
+    def item_frames(self) -> tuple[int, ...]:
+        """The frame each item of the model is fixed in, (k,)."""
+        return tuple(self.frames[it.side] for it in self.model.items)
+
+    @cached_property
+    def item_locals(self) -> FloatArray:
+        """The items' coordinates in their frames, (k, 3)."""
+        return np.array([it.local for it in self.model.items], dtype=float)
+
+    @cached_property
+    def item_points(self) -> NDArray[np.bool_]:
+        """Which items are points (the others vectors), (k,)."""
+        return np.array([it.point for it in self.model.items], dtype=bool)
+
 
 @dataclass
 class Distances:
@@ -1243,10 +1259,15 @@ class BodyContacts:
         fa_s = feature_of(self._shapes[i], wa_s, na_s)
         fb_s = feature_of(self._shapes[j], wb_s, -(normal @ rb))
         sign = 0.0
-        if fa_s.kind == "line" and fb_s.kind == "line":
-            v = _cross(ra @ fa_s.direction, rb @ fb_s.direction)
-            if float(np.sqrt(v @ v)) > 1e-9:
-                sign = 1.0 if float(v @ normal) >= 0.0 else -1.0
+        if fa_s.kind == "line" and fb_s.kind == "line":  # sign((u_a × u_b)·n), in floats
+            (a0, a1, a2), (b0, b1, b2) = (
+                (ra @ fa_s.direction).tolist(),
+                (rb @ fb_s.direction).tolist(),
+            )
+            v0, v1, v2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+            if math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 1e-9:
+                n0, n1, n2 = normal.tolist()
+                sign = 1.0 if v0 * n0 + v1 * n1 + v2 * n2 >= 0.0 else -1.0
         if world:  # the model on world values (the geometry placements of this configuration)
             fa, fb, wb = _moved(fa_s, ra, ta), _moved(fb_s, rb, tb), pb
             na, wa = normal, pa
@@ -1587,7 +1608,7 @@ class _CaseRows:
     rows: NDArray[np.intp]  # (N,) configuration of each
     slots: NDArray[np.intp]  # (N,) its place among its configuration's rows
     models: list[GapModel]
-    frames: list[NDArray[np.intp]]  # per item, the frame (N,) it is fixed in
+    frames: NDArray[np.intp]  # (k, N) the frame each item is fixed in
     grad: FloatArray  # (N, k, 3)
     hess: FloatArray | None  # (N, 3k, 3k), order 2
     jac: FloatArray  # (N, 3k, nv), the items' Jacobians
@@ -1639,62 +1660,61 @@ def _batch_axis(state: KinematicState, a: FloatArray) -> FloatArray:
     return a if state.shape else a[None]
 
 
-def _gather(
-    state: KinematicState, rows: NDArray[np.intp], frames: Sequence[int], order: int
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Rotations ``(N, 3, 3)``, positions ``(N, 3)`` and (``order ≥ 1``) Jacobians
-    ``(N, 6, nv)`` of the frames ``frames[n]`` at configurations ``rows[n]``."""
-    n = len(rows)
-    rot = np.empty((n, 3, 3))
-    pos = np.empty((n, 3))
-    jac = np.empty((n, 6, state.nv) if order else (0,))
-    frame_of = np.asarray(frames)
-    for f in dict.fromkeys(frames):
-        sel = np.flatnonzero(frame_of == f)
-        at = rows[sel]
-        rot[sel] = _batch_axis(state, state.rotation(f))[at]
-        pos[sel] = _batch_axis(state, state.position(f))[at]
-        if order:
-            jac[sel] = _batch_axis(state, state.jacobian(f))[at]
-    return rot, pos, jac
+@dataclass
+class _FramesRead:
+    """The frames the rows of a batch read, gathered from its state once: rotations
+    ``(F, B, 3, 3)``, positions ``(F, B, 3)``, (order ≥ 1) Jacobians ``(F, B, 6, nv)``, and
+    each frame's place among them (``slot[frame]``)."""
+
+    slot: NDArray[np.intp]
+    rot: FloatArray
+    pos: FloatArray
+    jac: FloatArray | None
+
+    @classmethod
+    def of(
+        cls, state: KinematicState, geoms: Sequence[Sequence[PairGeometry]], order: int
+    ) -> _FramesRead:
+        read = list(dict.fromkeys(f for row in geoms for pg in row for f in pg.frames))
+        slot = np.zeros(max(read, default=0) + 1, dtype=np.intp)
+        slot[read] = np.arange(len(read))
+
+        def table(of: Any) -> FloatArray:
+            return np.stack([_batch_axis(state, of(f)) for f in read]) if read else np.zeros(0)
+
+        jac = table(state.jacobian) if order else None
+        return cls(slot, table(state.rotation), table(state.position), jac)
 
 
 def _case_items(
-    state: KinematicState,
+    read: _FramesRead,
     geoms: Sequence[Sequence[PairGeometry]],
     entries: list[tuple[int, int]],
     order: int = 1,
-) -> tuple[
-    list[GapModel], NDArray[np.intp], list[FloatArray], list[FloatArray], list[NDArray[np.intp]]
-]:
-    """The models of ``entries`` (one case), their configurations, and their items' world
-    values, (``order ≥ 1``) Jacobians and frames, one ``(N, 3)``, ``(N, 3, nv)`` and
-    ``(N,)`` array per item:
-    ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a frame, ``R l`` and
-    ``−[R l]× J_ω`` of a vector."""
+) -> tuple[list[GapModel], NDArray[np.intp], FloatArray, FloatArray | None, NDArray[np.intp]]:
+    """The models of ``entries`` (one case, ``k`` items each), their configurations (N,), and
+    their items' world values ``(k, N, 3)``, (``order ≥ 1``) Jacobians ``(k, N, 3, nv)`` and
+    frames ``(k, N)``: ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a
+    frame, ``R l`` and ``−[R l]× J_ω`` of a vector, every item of every entry at once (from
+    the frames ``read``)."""
     pgs = [geoms[b][r] for b, r in entries]
     models = [pg.model for pg in pgs]
     rows = np.array([b for b, _ in entries], dtype=np.intp)
-    n = len(rows)
-    each = np.arange(n)
-    # the frames of the two bodies of each entry, gathered once
-    sides = [_gather(state, rows, [pg.frames[s] for pg in pgs], order) for s in (0, 1)]
-    rot2 = np.stack([sides[0][0], sides[1][0]])
-    pos2 = np.stack([sides[0][1], sides[1][1]])
-    jac2 = np.stack([sides[0][2], sides[1][2]]) if order else None
-    x, jx, frames = [], [], []
-    frame2 = np.array([pg.frames for pg in pgs], dtype=np.intp).T  # (2, N)
-    for i, first in enumerate(models[0].items):
-        side = np.array([m.items[i].side for m in models], dtype=np.intp)
-        local = np.array([m.items[i].local for m in models])
-        r = matvec(rot2[side, each], local)
-        frames.append(frame2[side, each])
-        xi = pos2[side, each] + r if first.point else r
-        x.append(xi)
-        if jac2 is not None:
-            jac = jac2[side, each]
-            turn = -cross_matrix(r) @ jac[:, 3:, :]  # ω × r
-            jx.append(jac[:, :3, :] + turn if first.point else turn)
+    frames = np.array([pg.item_frames for pg in pgs], dtype=np.intp).T  # (k, N)
+    local = np.ascontiguousarray(np.array([pg.item_locals for pg in pgs]).swapaxes(0, 1))
+    point = pgs[0].item_points  # (k,): which items are points (the same in a case)
+    at = (read.slot[frames], rows)  # each item's frame among those read, and its configuration
+    r = matvec(read.rot[at], local)  # (k, N, 3)
+    x = r.copy()
+    if point.any():
+        x[point] += read.pos[at][point]
+    if not order:
+        return models, rows, x, None, frames
+    assert read.jac is not None
+    jac = read.jac[at]  # (k, N, 6, nv)
+    jx = -cross_matrix(r) @ jac[..., 3:, :]  # ω × r
+    if point.any():
+        jx[point] += jac[point][..., :3, :]
     return models, rows, x, jx, frames
 
 
@@ -1716,14 +1736,17 @@ def _evaluate_rows(
     gap = np.zeros((len(geoms), k))
     jac = np.zeros((len(geoms), k, state.nv) if order else (0,))
     cases = []
-    for case, entries in _by_case(geoms).items():
-        models, rows, x, jx, frames = _case_items(state, geoms, entries, order)
-        value, grad, hess = _case_derivatives(case, models, x, order)
+    by_case = _by_case(geoms)
+    read = _FramesRead.of(state, geoms, order) if by_case else None
+    for case, entries in by_case.items():
+        assert read is not None
+        models, rows, x, jx, frames = _case_items(read, geoms, entries, order)
+        value, grad, hess = _case_derivatives(case, models, list(x), order)
         slots = np.array([r for _, r in entries], dtype=np.intp)
         gap[rows, slots] = value
         if order:
-            assert grad is not None
-            J = np.concatenate(jx, axis=1)  # (N, 3k, nv)
+            assert grad is not None and jx is not None
+            J = jx.swapaxes(0, 1).reshape(len(rows), -1, state.nv)  # (N, 3k, nv)
             jac[rows, slots] = (grad.reshape(len(rows), 1, -1) @ J)[:, 0]
             cases.append(_CaseRows(rows, slots, models, frames, grad, hess, J))
     return gap, jac, cases
