@@ -81,8 +81,12 @@ def start_server(timeout: float = SERVER_TIMEOUT) -> tuple[subprocess.Popen[byte
         deadline = time.monotonic() + timeout
         urls: dict[str, str] = {}
         while time.monotonic() < deadline:
-            log.seek(0)
-            for line in log.read().decode("utf-8", "replace").splitlines():
+            # read without moving the file's offset, which the child shares and writes at: a
+            # seek to 0 here between its two lines made it write the second over the first,
+            # and the URLs were never both seen (the server "did not start within 30 s", now
+            # and then in a full test run)
+            text = os.pread(log.fileno(), os.fstat(log.fileno()).st_size, 0)
+            for line in text.decode("utf-8", "replace").splitlines():
                 key, sep, value = line.strip().partition("=")
                 if sep and key in ("zmq_url", "web_url"):
                     urls[key] = value
