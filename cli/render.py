@@ -114,6 +114,11 @@ def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
 
 def _print_failed(out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str, verbose: bool) -> None:
     out.print("[bold red]Equilibrium NOT found[/bold red]")
+    if not eq["causes"]:
+        out.print(
+            "  no physical cause found at the failure: no joint on its stop, no contact at the "
+            "end of its pad, no body contact (what the solver said, for a bug report:)"
+        )
     if verbose or not eq["causes"]:
         out.print(
             f"  the solver: status {literal(eq['status'])} after {eq['iterations']} SQP "
@@ -129,7 +134,12 @@ def _print_failed(out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str, verb
         )
     reached = ig.get("squeeze_reached")
     su = ig.get("squeeze_unit", L)
-    if reached is not None and reached < ig["squeeze"]:
+    if reached == 0.0:  # not even the shortest step past first contact
+        out.print(
+            "  no equilibrium was found past first contact: the squeeze's first step failed "
+            "however short it was cut"
+        )
+    elif reached is not None and reached < ig["squeeze"]:
         out.print(
             f"  an equilibrium exists up to a squeeze of {fmt(reached, su)} "
             + (

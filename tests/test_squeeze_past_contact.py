@@ -61,3 +61,26 @@ def test_fingertips_that_meet_and_buckle_within_the_shortest_step_give_way(pinch
     eq = start.equilibrium
     assert eq.converged and abs(eq.q[grasp.object_q][2]) > 0.1
     assert min(f.normal for f in analyse_stability(eq).forces) < 0.0
+
+
+def test_a_squeeze_with_no_equilibrium_past_first_contact_says_so(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The buckling-prone equilibrium-point pinch (its contact force through the fingers'
+    instant centres): within 6 µm of squeeze its pads press 101 N, and no step of the
+    continuation past first contact converges. The report says that no physical cause was found
+    before it gives the solver's words, and that nothing past first contact was found — not
+    "an equilibrium exists up to a squeeze of 0 m"."""
+    from underact.cli.main import main
+
+    code = main(
+        ["report", "equilibrium-point-pinch", "--object", "cylinder:diameter=25mm",
+         "--no-design-rules"]
+    )  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 1 and "Equilibrium NOT found" in out
+    lines = out.splitlines()
+    solver = next(i for i, line in enumerate(lines) if "the solver: status" in line)
+    assert "no physical cause found at the failure" in lines[solver - 1]
+    assert "no equilibrium was found past first contact" in out
+    assert "up to a squeeze of 0 m" not in out
