@@ -63,14 +63,16 @@ def test_fingertips_that_meet_and_buckle_within_the_shortest_step_give_way(pinch
     assert min(f.normal for f in analyse_stability(eq).forces) < 0.0
 
 
-def test_a_squeeze_with_no_equilibrium_past_first_contact_says_so(
+def test_a_squeeze_with_no_equilibrium_past_first_contact_says_how_it_is_resisted(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """The buckling-prone equilibrium-point pinch (its contact force through the fingers'
+    """The buckling-prone equilibrium-point pinch (its contact forces point at the fingers'
     instant centres): within 6 µm of squeeze its pads press 101 N, and no step of the
-    continuation past first contact converges. The report says that no physical cause was found
-    before it gives the solver's words, and that nothing past first contact was found — not
-    "an equilibrium exists up to a squeeze of 0 m"."""
+    continuation past first contact converges. The report's cause is the physical one — the
+    pads' normal forces rise some 6,900 N per mm of squeeze at first contact (against the
+    secant of an equilibrium solved 0.1 µm on, within 2 %) — not the solver's words, and it
+    says that nothing past first contact converged, not "an equilibrium exists up to a squeeze
+    of 0 m"."""
     from underact.cli.main import main
 
     code = main(
@@ -79,8 +81,16 @@ def test_a_squeeze_with_no_equilibrium_past_first_contact_says_so(
     )  # fmt: skip
     out = capsys.readouterr().out
     assert code == 1 and "Equilibrium NOT found" in out
-    lines = out.splitlines()
-    solver = next(i for i, line in enumerate(lines) if "the solver: status" in line)
-    assert "no physical cause found at the failure" in lines[solver - 1]
+    cause = next(line for line in out.splitlines() if "cause:" in line)
+    assert "at first contact the pads' normal forces rise f1_pad " in cause
+    rate = float(cause.split("f1_pad ")[1].split(",")[0])  # N per mm
+    assert "the solver: status" not in out
     assert "no equilibrium was found past first contact" in out
     assert "up to a squeeze of 0 m" not in out
+    grasp = underact.Grasp(
+        underact.load_hand("equilibrium-point-pinch"),
+        underact.parse_object("cylinder:diameter=25mm"),
+    )
+    near = underact.initial_grasp(grasp, squeeze=1e-7).equilibrium
+    secant = analyse_stability(near).forces[0].normal / 1e-7 * 1e-3  # N per mm
+    assert rate == pytest.approx(secant, rel=0.02)

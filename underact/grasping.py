@@ -463,6 +463,8 @@ def initial_grasp(
             causes = physical_causes(
                 grasp, result.q, squeeze_reached=done or None, held=result.problem.bodies
             )
+            if not causes and done == 0.0:
+                causes = squeeze_resisted(grasp, alpha_touch, touch_q, closing, settings)
             raise SqueezeNotReached(result, squeeze, done, causes)
         break
 
@@ -670,6 +672,48 @@ def physical_causes(
             "assumed springs), or count its mobility only"
         )
     return (*body_contacts_touching(grasp, q, held), *stops, *ends, *rigid)
+
+
+def squeeze_resisted(
+    grasp: Grasp,
+    alpha_touch: FloatArray,
+    touch_q: FloatArray,
+    closing: FloatArray,
+    settings: SolverSettings | None = None,
+) -> tuple[str, ...]:
+    """Where no step of the squeeze past first contact converged and no other cause is seen:
+    how steeply the pads' normal forces rise along the squeeze at first contact (the contact
+    equilibrium there, zero forces, and its sensitivity ``∂f_n/∂α · closing``), one line; empty
+    if that equilibrium or its sensitivity cannot be had. The bundled equilibrium-point pinch's
+    rise 6871 N per mm of squeeze (the 25 mm iHY pinch's: 4.2 N per mm)."""
+    from underact.analysis.sensitivity import analyse_sensitivity
+    from underact.errors import UnderactError
+
+    try:
+        eq = solve_equilibrium(
+            build_equilibrium(grasp, alpha_touch, guess=touch_q, settings=settings)
+        )
+        if not eq.converged:
+            return ()
+        stiffness = analyse_sensitivity(eq).contact_stiffness
+    except (UnderactError, np.linalg.LinAlgError, ValueError, IndexError):
+        return ()
+    normal = [i for i, row in enumerate(stiffness.rows) if row.endswith(".normal")]
+    rates = np.asarray(stiffness.matrix)[normal] @ np.asarray(closing, dtype=float)
+    if not (rates.size and np.all(np.isfinite(rates))):
+        return ()
+    angle = input_dimension(grasp.hand) == "angle"
+    unit, scale = ("N per rad", 1.0) if angle else ("N per mm", 1e-3)
+    each = ", ".join(
+        f"{stiffness.rows[i].removesuffix('.normal')} {rate * scale:.4g}"
+        for i, rate in zip(normal, rates.tolist(), strict=True)
+    )
+    return (
+        f"at first contact the pads' normal forces rise {each} {unit} of squeeze, and no step "
+        "past it converged: the squeeze is resisted about rigidly; fix: more compliance along "
+        "the contact forces (softer springs, or contact forces that do not point at the "
+        "fingers' instant centres: design rule 3, docs/method.md §8)",
+    )
 
 
 def body_contacts_touching(

@@ -32,7 +32,13 @@ from underact.equilibrium import (
 )
 from underact.errors import InvalidArgumentError
 from underact.grasp import Grasp
-from underact.grasping import DEFAULT_SQUEEZE, InitialGrasp, initial_grasp, physical_causes
+from underact.grasping import (
+    DEFAULT_SQUEEZE,
+    InitialGrasp,
+    initial_grasp,
+    physical_causes,
+    squeeze_resisted,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -385,16 +391,7 @@ def build_report(
         )
         if rules
         else None,
-        causes=()
-        if eq.converged
-        else physical_causes(
-            grasp,
-            eq.q,
-            squeeze_reached=initial.squeeze_reached
-            if eq is initial.equilibrium and 0.0 < initial.squeeze_reached < initial.squeeze
-            else None,
-            held=eq.problem.bodies,
-        ),
+        causes=() if eq.converged else _causes(grasp, eq, initial, settings),
     )
 
 
@@ -435,6 +432,27 @@ def _load(
                 eq = replace(eq, reason=f"at {k} of {steps} loading steps: {eq.reason}")
             break
     return eq
+
+
+def _causes(
+    grasp: Grasp, eq: Equilibrium, initial: InitialGrasp, settings: SolverSettings | None
+) -> tuple[str, ...]:
+    """The physical causes of a failed equilibrium (:func:`~underact.grasping.physical_causes`),
+    and, where there are none and no step past first contact converged, how steeply the
+    squeeze is resisted there (:func:`~underact.grasping.squeeze_resisted`)."""
+    causes = physical_causes(
+        grasp,
+        eq.q,
+        squeeze_reached=initial.squeeze_reached
+        if eq is initial.equilibrium and 0.0 < initial.squeeze_reached < initial.squeeze
+        else None,
+        held=eq.problem.bodies,
+    )
+    if not causes and eq is initial.equilibrium and initial.squeeze_reached == 0.0:
+        causes = squeeze_resisted(
+            grasp, initial.alpha_touch, initial.touch_q, initial.closing, settings
+        )
+    return causes
 
 
 def _bodies_dict(g: Grasp, eq: Equilibrium, conv: Any) -> dict[str, Any]:
