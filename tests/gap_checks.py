@@ -4,6 +4,7 @@ by the tests of its point, line and plane cases and of its rim cases."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -30,3 +31,22 @@ def gap_central_differences(
         num_grad[i] = (vp - vm) / (2 * h)
         num_hess[i] = (gp - gm) / (2 * h)
     return num_grad, num_hess
+
+
+def pair_row_central_differences(
+    grasp: Any, k: int, q: np.ndarray, h: float = 1e-7
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Jacobian ``(nv,)`` of body pair ``k``'s gap row from central differences of the gap
+    in the grasp's tangent coordinates at ``q``, and its curvature ``(nv, nv)`` from central
+    differences of that row's Jacobian (``BodyContacts.pair_rows``)."""
+    bodies = grasp.bodies
+    num_j, num_h = np.zeros(grasp.nv), np.zeros((grasp.nv, grasp.nv))
+    for i in range(grasp.nv):
+        e = np.zeros(grasp.nv)
+        e[i] = h
+        qp, qm = grasp.integrate(q, e), grasp.integrate(q, -e)
+        gp, jp, _ = bodies.pair_rows(qp, grasp.to_pinocchio(qp), [k], 1)
+        gm, jm, _ = bodies.pair_rows(qm, grasp.to_pinocchio(qm), [k], 1)
+        num_j[i] = (gp[0] - gm[0]) / (2 * h)
+        num_h[i] = (jp[0] - jm[0]) / (2 * h)
+    return num_j, num_h

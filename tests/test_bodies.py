@@ -9,7 +9,7 @@ from typing import Any
 import coal
 import numpy as np
 import pytest
-from gap_checks import gap_central_differences
+from gap_checks import gap_central_differences, pair_row_central_differences
 
 import underact
 from underact.bodies import (
@@ -97,16 +97,7 @@ def test_gap_rows_match_hpp_fcl_and_central_differences(pinch_in_contact: Any) -
         assert abs(g[0] - gaps[k]) < 1e-8  # the feature model is hpp-fcl's distance
         checked.add(kept[0][0].model.case)
         hess = bodies.curvature(kept, np.array([1.0]))
-        num_j = np.zeros(grasp.nv)
-        num_h = np.zeros((grasp.nv, grasp.nv))
-        for i in range(grasp.nv):
-            e = np.zeros(grasp.nv)
-            e[i] = h
-            qp, qm = grasp.integrate(q, e), grasp.integrate(q, -e)
-            gp, jp, _ = bodies.pair_rows(qp, grasp.to_pinocchio(qp), [k], 1)
-            gm, jm, _ = bodies.pair_rows(qm, grasp.to_pinocchio(qm), [k], 1)
-            num_j[i] = (gp[0] - gm[0]) / (2 * h)
-            num_h[i] = (jp[0] - jm[0]) / (2 * h)
+        num_j, num_h = pair_row_central_differences(grasp, k, q, h)
         if not np.all(np.isfinite(num_h)):
             continue  # a far pair's witness jumps between two vertices under the step
         np.testing.assert_allclose(jac[0], num_j, atol=1e-7)

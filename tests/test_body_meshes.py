@@ -14,6 +14,7 @@ import coal
 import numpy as np
 import pytest
 import test_body_mechanics as mechanics
+from gap_checks import pair_row_central_differences
 from test_body_mechanics import OPEN, PRESSED, _finger_urdf, _pressed_finger
 
 import underact
@@ -172,15 +173,7 @@ def test_mesh_on_mesh_rows_match_hpp_fcl_and_central_differences(
     assert eq.body_forces[0] > 0.5
     _, jac, kept = bodies.pair_rows(q, grasp.to_pinocchio(q), [k], 2)
     hess = bodies.curvature(kept, np.array([1.0]))
-    num_j, num_h = np.zeros(grasp.nv), np.zeros((grasp.nv, grasp.nv))
-    for i in range(grasp.nv):
-        e = np.zeros(grasp.nv)
-        e[i] = h
-        qp, qm = grasp.integrate(q, e), grasp.integrate(q, -e)
-        gp, jp, _ = bodies.pair_rows(qp, grasp.to_pinocchio(qp), [k], 1)
-        gm, jm, _ = bodies.pair_rows(qm, grasp.to_pinocchio(qm), [k], 1)
-        num_j[i] = (gp[0] - gm[0]) / (2 * h)
-        num_h[i] = (jp[0] - jm[0]) / (2 * h)
+    num_j, num_h = pair_row_central_differences(grasp, k, q, h)
     np.testing.assert_allclose(jac[0], num_j, atol=1e-7)
     np.testing.assert_allclose(hess, num_h, atol=1e-5 * (1 + np.abs(hess).max()))
 
