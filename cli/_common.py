@@ -14,7 +14,7 @@ import math
 import os
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,11 @@ def literal(text: object) -> str:
     from rich.markup import escape
 
     return escape(printable(text))
+
+
+def unchecked_bodies(names: Iterable[str]) -> str:
+    """The bodies body contacts cannot keep apart, as the outputs name them."""
+    return ", ".join(literal(name) for name in names) + " (no collision geometry)"
 
 
 def console() -> Any:

@@ -23,6 +23,7 @@ from underact.cli._common import (
     squeeze_text,
     step_text,
     tendon_input,
+    unchecked_bodies,
 )
 from underact.cli.commands import grasp_from_args
 from underact.errors import InvalidArgumentError
@@ -162,9 +163,7 @@ def map(args: argparse.Namespace) -> int:
             f"body contacts: {n['with_body_contacts']} of the stable grasps hold one or more "
             "(a finger on a finger, the palm or the object off its pads)"
             + (
-                "; not checked for "
-                + ", ".join(literal(name) for name in coverage.unchecked)
-                + " (no collision geometry)"
+                f"; not checked for {unchecked_bodies(coverage.unchecked)}"
                 if coverage.unchecked
                 else ""
             )

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from underact.cli._common import console, fmt, literal
+from underact.cli._common import console, fmt, literal, unchecked_bodies
 
 
 def print_report(d: dict[str, Any], *, verbose: bool = False) -> None:
@@ -244,11 +244,7 @@ def _print_bodies(out: Any, d: dict[str, Any]) -> None:
         )
         return
     if b["unchecked"]:
-        out.print(
-            "Body contacts: not checked for "
-            + ", ".join(literal(name) for name in b["unchecked"])
-            + " (no collision geometry)"
-        )
+        out.print(f"Body contacts: not checked for {unchecked_bodies(b['unchecked'])}")
     if b["clearance"] is None:
         out.print("Body contacts: none (no two bodies that can touch have collision geometry)")
         return

@@ -17,6 +17,7 @@ from underact.cli._common import (
     squeeze_text,
     step_text,
     tendon_input,
+    unchecked_bodies,
 )
 from underact.errors import InvalidArgumentError
 
@@ -134,7 +135,7 @@ def _sweep(args: argparse.Namespace) -> int:
             + (
                 "the hand has no collision geometry, so 'physically possible' counts only the pads"
                 if not hand.body_coverage.any_checked
-                else ", ".join(literal(name) for name in unchecked) + " (no collision geometry)"
+                else unchecked_bodies(unchecked)
             )
         )
     return 0
