@@ -140,15 +140,12 @@ def _print_failed(out: Any, eq: dict[str, Any], ig: dict[str, Any], L: str, verb
             "however short it was cut"
         )
     elif reached is not None and reached < ig["squeeze"]:
+        from underact.grasping import squeeze_option
+
+        option = squeeze_option(reached, angle=False) if su == "m" else None
         out.print(
-            f"  an equilibrium exists up to a squeeze of {fmt(reached, su)} "
-            + (
-                f"(--squeeze {math.floor(reached * 1e5) / 100:g}mm gives a grasp to report)"
-                if reached >= 1e-5
-                else ""
-            )
-            if su == "m"
-            else f"  an equilibrium exists up to a squeeze of {fmt(reached, su)}"
+            f"  an equilibrium exists up to a squeeze of {fmt(reached, su)}"
+            + (f" (--squeeze {option} gives a grasp to report)" if option else "")
         )
     out.print(
         "  no forces, stability or sensitivities are reported: there is no grasp to report on "

@@ -14,6 +14,7 @@ A symmetric hand gives a symmetric grasp: nothing here prefers one finger.
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -672,6 +673,15 @@ def physical_causes(
             "assumed springs), or count its mobility only"
         )
     return (*body_contacts_touching(grasp, q, held), *stops, *ends, *rigid)
+
+
+def squeeze_option(squeeze: float, *, angle: bool) -> str | None:
+    """``--squeeze`` for a squeeze that is known to work [m, or rad for angle inputs]: rounded
+    down, to 10 µm (``1.92mm``) or 10⁻⁴ rad (``0.0123rad``); ``None`` below that."""
+    value = math.floor(squeeze * 1e4) / 1e4 if angle else math.floor(squeeze * 1e5) / 100
+    if value <= 0.0:
+        return None
+    return f"{value:g}rad" if angle else f"{value:g}mm"
 
 
 def squeeze_resisted(

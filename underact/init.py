@@ -994,16 +994,13 @@ def _check(
 
 def _squeeze_that_works(squeeze: float, grasp: Grasp) -> str:
     """The fix of a squeeze too deep: the largest that reached an equilibrium, as an option."""
-    from underact.grasping import input_dimension
+    from underact.grasping import input_dimension, squeeze_option
 
-    if input_dimension(grasp.hand) == "angle":
-        return (
-            f"fix: a smaller squeeze: an equilibrium exists up to {squeeze:.4g} rad "
-            f"(--squeeze {math.floor(squeeze * 1e4) / 1e4:g}rad)"
-        )
-    return (
-        f"fix: a smaller squeeze: an equilibrium exists up to {squeeze * 1e3:.4g} mm "
-        f"(--squeeze {math.floor(squeeze * 1e5) / 100:g}mm)"
+    angle = input_dimension(grasp.hand) == "angle"
+    size = f"{squeeze:.4g} rad" if angle else f"{squeeze * 1e3:.4g} mm"
+    option = squeeze_option(squeeze, angle=angle)
+    return f"fix: a smaller squeeze: an equilibrium exists up to {size}" + (
+        f" (--squeeze {option})" if option else ""
     )
 
 
