@@ -153,8 +153,14 @@ def map(args: argparse.Namespace) -> int:
         out.print("rejected: " + ", ".join(f"{r} {c}" for r, c in n["rejected"].items()))
     if summary["bodies"] in TOUCHING_MODES and not coverage.any_checked:
         out.print(
-            "[yellow]body contacts not checked:[/yellow] the hand has no collision geometry "
-            "(box, cylinder, sphere, capsule or mesh), so its stable grasps are the pads' only "
+            "[yellow]body contacts not checked:[/yellow] "
+            + (
+                "the hand's collision geometry could not be loaded "
+                f"({literal(coverage.unreadable)})"
+                if coverage.unreadable
+                else "the hand has no collision geometry (box, cylinder, sphere, capsule or mesh)"
+            )
+            + ", so its stable grasps are the pads' only "
             "(fingers may pass through each other); add a <collision> to each link "
             "(docs/hand-format.md)"
         )

@@ -215,6 +215,8 @@ def _unchecked_caveat(b: dict[str, Any] | None) -> str:
         return ""
     if b["mode"] == "ignore":
         return " (pads only: body contacts ignored, --bodies ignore)"
+    if b.get("unreadable"):
+        return " (pads only: the hand's collision geometry could not be loaded)"
     if not b["collision_geometry"]:
         return (
             " (pads only: the hand has no collision geometry, bodies passing through each "
@@ -232,6 +234,12 @@ def _print_bodies(out: Any, d: dict[str, Any]) -> None:
         return
     if b["mode"] == "ignore":
         out.print("Body contacts: ignored (--bodies ignore): only the pads touch")
+        return
+    if b.get("unreadable"):
+        out.print(
+            "Body contacts: not checked — the hand's collision geometry could not be loaded: "
+            f"{literal(b['unreadable'])}"
+        )
         return
     if not b["collision_geometry"]:
         out.print(

@@ -133,7 +133,12 @@ def _sweep(args: argparse.Namespace) -> int:
         console().print(
             "[yellow]not checked for collisions:[/yellow] "
             + (
-                "the hand has no collision geometry, so 'physically possible' counts only the pads"
+                (
+                    "the hand's collision geometry could not be loaded"
+                    if hand.body_coverage.unreadable
+                    else "the hand has no collision geometry"
+                )
+                + ", so 'physically possible' counts only the pads"
                 if not hand.body_coverage.any_checked
                 else unchecked_bodies(unchecked)
             )

@@ -181,3 +181,28 @@ def test_pairs_through_each_other_at_zero_and_a_pads_whole_body_are_left_out(
     labels = {p.label for p in bodies.pairs}
     assert "underact_object – link_3.0_0" not in labels
     assert "underact_object – link_2.0_0" in labels  # the middle phalanx is not the pad's
+
+
+def test_collision_geometry_that_cannot_be_loaded_is_said_so_in_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """A mesh that is not a mesh (random bytes after an ASCII STL's first word): the hand
+    loads (the mechanics needs no mesh), its collision geometry does not, and the verdict says
+    so — not "the hand has no collision geometry" — with hpp-fcl's reason on one line."""
+    (tmp_path / "junk.stl").write_bytes(b"solid x\n" + bytes(range(256)) * 20)
+    root = etree.parse(str(FIRST_HAND)).getroot()
+    palm = next(link for link in root.iter("link") if link.get("name") == "palm")
+    geometry = etree.SubElement(etree.SubElement(palm, "collision"), "geometry")
+    etree.SubElement(geometry, "mesh", filename="junk.stl")
+    path = tmp_path / "junk.urdf"
+    path.write_bytes(etree.tostring(root))
+    coverage = underact.load_hand(path).body_coverage
+    assert coverage.unreadable is not None and "junk.stl" in coverage.unreadable
+    assert "\n" not in coverage.unreadable and "From file" not in coverage.unreadable
+    assert coverage.unchecked == FIRST_LINKS
+    code, out, err = _report(
+        capsys, str(path), "--object", "cylinder:diameter=20mm", "--squeeze", "0.5mm"
+    )
+    assert code == 0, err
+    assert "Stability: STABLE (pads only: the hand's collision geometry could not be loaded)" in out
+    assert "Body contacts: not checked — the hand's collision geometry could not be loaded" in out

@@ -37,6 +37,19 @@ class Captured:
         return "; ".join(kept)
 
 
+def exception_line(text: str) -> str:
+    """A C++ exception's message (hpp-fcl's, Pinocchio's) as one line: without its ``From
+    file:``, ``in function:`` and ``at line:`` locations and its ``Hint:``, the rest joined by
+    ``; ``."""
+    location = re.compile(r"^(From file|in function|at line|Hint):", re.IGNORECASE)
+    kept = [
+        re.sub(r"^message:\s*", "", line.strip())
+        for line in text.splitlines()
+        if line.strip() and not location.match(line.strip())
+    ]
+    return "; ".join(kept)
+
+
 @contextmanager
 def captured_stderr() -> Iterator[Captured]:
     """Redirect file descriptor 2 (and ``sys.stderr``) into a buffer while the block runs."""

@@ -310,10 +310,14 @@ class BodyCoverage:
         material: The hand's material rigid bodies, each named by a link.
         unchecked: Those without collision geometry: nothing
             stops them passing through the other bodies or the object.
+        unreadable: Why the hand's collision geometry could not be loaded (a mesh that is
+            missing or not a mesh), in one line; ``None`` when it could. Then every body is
+            unchecked.
     """
 
     material: tuple[str, ...]
     unchecked: tuple[str, ...]
+    unreadable: str | None = None
 
     @property
     def any_checked(self) -> bool:
@@ -336,10 +340,13 @@ def body_coverage(hand: Any) -> BodyCoverage:
     body = rigid_bodies(desc)
     model = hand.pin_model
 
+    unreadable: dict[str, str] = {}
+
     def shapes(kind: str) -> list[tuple[str, Any]]:
         try:
             geometry = hand.geometry_model(kind)
-        except ModelError:
+        except ModelError as exc:
+            unreadable[kind] = str(exc)
             return []
         return [(model.frames[o.parentFrame].name, o.geometry) for o in geometry.geometryObjects]
 
@@ -359,7 +366,9 @@ def body_coverage(hand: Any) -> BodyCoverage:
         name.setdefault(body[link], link)
     bodies = [b for b in dict.fromkeys(body.values()) if b in material]
     return BodyCoverage(
-        tuple(name[b] for b in bodies), tuple(name[b] for b in bodies if b not in checked)
+        tuple(name[b] for b in bodies),
+        tuple(name[b] for b in bodies if b not in checked),
+        unreadable.get("collision"),
     )
 
 

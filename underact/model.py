@@ -20,7 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from underact import registry
-from underact._native import captured_stderr
+from underact._native import captured_stderr, exception_line
 from underact.description.types import HandDescription, JointAnnotation, UrdfJoint
 from underact.errors import ModelError, UnknownNameError
 
@@ -202,7 +202,7 @@ class HandModel:
                     package_dirs=dirs,
                 )
             except (RuntimeError, ValueError) as exc:
-                failure = str(exc)
+                failure = exception_line(str(exc))
         detail = printed.summary()
         raise ModelError(
             f"{self.description.urdf_path}: {failure}"

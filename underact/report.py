@@ -468,6 +468,7 @@ def _bodies_dict(g: Grasp, eq: Equilibrium, conv: Any) -> dict[str, Any]:
         "clearance": None,
         "unchecked": list(coverage.unchecked),
         "collision_geometry": coverage.any_checked,
+        "unreadable": coverage.unreadable,
     }
     if bodies is None:
         return out
