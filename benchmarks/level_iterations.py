@@ -11,8 +11,11 @@ maps are `bench.py`'s `bodies_map(0.00025)` ones:
 It reports nodes, stable nodes, the best wall time of ``--repeat`` uncounted maps and stable
 nodes per second, then (one counted map: it wraps the solver's private functions to count and
 changes no result) the SQP batches, active-set rounds, levels, group-iterations and
-row-iterations (each problem's iterations, summed over every problem the SQP solved), and,
-with ``--per-level``, each level's batches. ``--save FILE.npz`` writes the map's ``q``,
+row-iterations (each problem's iterations, summed over every problem the SQP solved), the
+critical path (the most iterations along one chain of parents: each node's iterations summed
+over its rounds, plus its parent's chain — a node's guess needs its parent's equilibrium, so no
+order of solving the map takes fewer group-iterations than this), and, with ``--per-level``,
+each level's batches. ``--save FILE.npz`` writes the map's ``q``,
 ``stable``, ``grid`` and ``body_contacts`` to compare maps node for node (``--compare
 FILE.npz`` prints the largest difference of ``q`` over the nodes of both).
 
@@ -66,6 +69,7 @@ def main() -> None:
     levels: list[list[int]] = []
     rounds: list[int] = []
     row_iterations = [0]
+    node_iterations: dict[bytes, int] = {}  # per node (its inputs α), over its rounds
     current: list[int] | None = None
     solve, batches, equilibria = sqp._solve, sqp.solve_batches, manifold.solve_equilibria
 
@@ -74,6 +78,9 @@ def main() -> None:
         if current is not None:
             current.append(max(r.iterations for r in out))
             row_iterations[0] += sum(r.iterations for r in out)
+            for p, r in zip(problems, out, strict=True):
+                key = np.asarray(p.alpha, dtype=float).tobytes()
+                node_iterations[key] = node_iterations.get(key, 0) + r.iterations
         return out
 
     def counted_batches(problems: Sequence[Any]) -> Any:
@@ -108,6 +115,14 @@ def main() -> None:
         f"{sum(len(v) for v in levels)} SQP batches in {len(rounds)} active-set rounds over "
         f"{len(levels)} levels: {sum(sum(v) for v in levels)} group-iterations, "
         f"{row_iterations[0]} row-iterations (Σ over every problem solved of its iterations)"
+    )
+    chain = np.zeros(nodes)
+    for k in range(1, nodes):  # parents come before their children
+        key = np.asarray(counted.alpha[k], dtype=float).tobytes()
+        chain[k] = node_iterations.get(key, 0) + chain[counted.parent[k]]
+    print(
+        f"critical path: {int(chain.max(initial=0))} iterations along the longest chain of "
+        "parents (no schedule of these solves takes fewer group-iterations)"
     )
     if args.per_level:
         for level in levels:
