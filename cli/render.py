@@ -288,6 +288,17 @@ def _print_design_rules(out: Any, d: dict[str, Any]) -> None:
         return
     u = d["units"]
     L, F = u["length"], u["force"]
+    if not r.get("evaluated", True):
+        out.print(
+            "Design rules: elastic restoration and passive normal force not checked: there is "
+            "no equilibrium to check them on"
+        )
+    else:
+        _print_rules_1_and_2(out, r, F)
+    _print_centres_and_buckling(out, d, r, L)
+
+
+def _print_rules_1_and_2(out: Any, r: dict[str, Any], F: str) -> None:
     out.print(
         "Design rules: elastic restoration "
         f"{'passes' if r['elastic_restoration']['passes'] else 'FAILS'} "
@@ -297,6 +308,9 @@ def _print_design_rules(out: Any, d: dict[str, Any]) -> None:
         + ", ".join(fmt(n, F) for n in r["passive_normal_force"]["normal_forces"])
         + ")"
     )
+
+
+def _print_centres_and_buckling(out: Any, d: dict[str, Any], r: dict[str, Any], L: str) -> None:
     for c in r["instant_centres"]:
         where = (
             "at infinity"

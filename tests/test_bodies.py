@@ -180,6 +180,11 @@ def test_a_tiny_object_is_not_a_grasp_the_fingers_meet() -> None:
     grasp = _pinch("ihy-pinch", "contact", "cylinder:diameter=0.001mm")
     with pytest.raises(underact.errors.GraspError, match=r"the fingers meet at .* before touching"):
         underact.initial_grasp(grasp)
+    # the symmetric pinch's fingertips meet on its plane of symmetry x = 0: named 0.00, not −0.00
+    hand = underact.load_hand("openhand-t42")
+    tiny = underact.Grasp(hand, underact.parse_object("cylinder:diameter=1mm"))
+    with pytest.raises(underact.errors.GraspError, match=r"x 0\.00 mm, y 99\.82 mm, z 0\.00 mm"):
+        underact.initial_grasp(tiny)
 
 
 def test_a_node_reached_only_through_penetration_is_rejected_as_collision(

@@ -194,3 +194,24 @@ def test_a_prediction_that_crosses_a_limit_is_cut_halfway_to_it(pinch) -> None: 
     x = grasp.difference(zero, cut)
     assert np.all((x >= lo) & (x <= hi))
     assert x[i] == pytest.approx(x0[i] + 0.5 * room[i], abs=1e-15)
+
+
+def test_a_held_contacts_rounding_is_no_interpenetration(pinch) -> None:  # type: ignore[no-untyped-def]
+    """With body contacts a held contact's gap is 0 only to hpp-fcl's rounding (−2.7·10⁻¹³ m
+    was seen): the map's summary and the sweep's physically possible nodes both count a node
+    as interpenetrating only below −PENETRATION_TOL, and without body contacts below 0."""
+    from dataclasses import replace
+
+    from underact.analysis.judge import PENETRATION_TOL
+    from underact.sweeping import map_metrics
+
+    _, _, reachable = pinch
+    clearance = np.full(reachable.grid.shape[0], 0.01)
+    some = np.flatnonzero(reachable.stable)[:3]  # three stable nodes
+    clearance[some] = [-2.7e-13, -0.5 * PENETRATION_TOL, -2.0 * PENETRATION_TOL]
+    stable = int(reachable.stable.sum())
+    for mode, through in (("contact", 1), ("friction", 1), ("ignore", 3)):
+        m = replace(reachable, clearance=clearance, meta={**reachable.meta, "bodies": mode})
+        assert m.interpenetrating.sum() == through
+        assert m.summary()["nodes"]["fingers_interpenetrating"] == through
+        assert map_metrics(m)["nodes_possible"] == stable - through

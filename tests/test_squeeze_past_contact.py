@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import pytest
@@ -94,3 +95,27 @@ def test_a_squeeze_with_no_equilibrium_past_first_contact_says_how_it_is_resiste
     near = underact.initial_grasp(grasp, squeeze=1e-7).equilibrium
     secant = analyse_stability(near).forces[0].normal / 1e-7 * 1e-3  # N per mm
     assert rate == pytest.approx(secant, rel=0.02)
+
+
+def test_design_rules_without_an_equilibrium_say_they_were_not_checked(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Where no equilibrium was found, rules 1 and 2 were not evaluated: the text says so
+    instead of "elastic restoration FAILS (smallest eigenvalue nan …); passive normal force
+    FAILS ()", and the JSON marks them ``evaluated`` false; the instant centres at first
+    contact are still given."""
+    from underact.cli.main import main
+
+    argv = ["report", "equilibrium-point-pinch", "--object", "cylinder:diameter=25mm"]
+    code = main(argv)
+    out = capsys.readouterr().out
+    assert code == 1 and "Equilibrium NOT found" in out
+    assert (
+        "Design rules: elastic restoration and passive normal force not checked: there is no "
+        "equilibrium to check them on" in out
+    )
+    assert "FAILS" not in out and "nan" not in out
+    assert "f1_pad: instant centre (" in out
+    code = main([*argv, "--json"])
+    rules = json.loads(capsys.readouterr().out)["design_rules"]
+    assert code == 1 and rules["evaluated"] is False and rules["passes"] is False

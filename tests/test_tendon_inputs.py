@@ -85,3 +85,22 @@ def test_paths_and_printed_steps_take_the_inputs_unit() -> None:
     with pytest.raises(InvalidArgumentError, match="needs 1 comma-separated input offsets"):
         _path("0,0", angle, parse_path)
     assert _in_unit(0.01, angle) == "0.01 rad" and _in_unit(0.00025, length) == "0.25 mm"
+
+
+def test_a_squeeze_of_angle_inputs_that_fails_is_said_in_rad() -> None:
+    """A squeeze the initial grasp cannot reach is named in its inputs' unit: a hand driven
+    by angles fails "squeeze 0.02 rad", not "squeeze 20 mm" (the SAKE gripper, whose one
+    drive is a joint angle and which has no compliance)."""
+    from underact import load_hand as load
+    from underact.grasping import SqueezeNotReached
+    from underact.hands import example_robot_data_urdfs
+    from underact.objects import parse_object
+
+    if "alex_sake_hands" not in example_robot_data_urdfs():
+        pytest.skip("example-robot-data missing")
+    hand = load("alex_sake_hands", base="RightSakePalmLink")
+    grasp = Grasp(hand, parse_object("cylinder:diameter=40mm"))
+    with pytest.raises(SqueezeNotReached) as failure:
+        initial_grasp(grasp, squeeze=0.02)
+    assert str(failure.value).startswith("squeeze 0.02 rad: no equilibrium")
+    assert " mm" not in str(failure.value).split(";")[0]

@@ -109,18 +109,29 @@ class SqueezeNotReached(EquilibriumNotFound):
     """
 
     def __init__(
-        self, result: Equilibrium, squeeze: float, squeeze_reached: float, causes: Sequence[str]
+        self,
+        result: Equilibrium,
+        squeeze: float,
+        squeeze_reached: float,
+        causes: Sequence[str],
+        *,
+        angle: bool = False,
     ) -> None:
+        """``angle``: the hand's inputs are angles, its squeeze in rad (else in m)."""
         self.squeeze, self.squeeze_reached, self.causes = squeeze, squeeze_reached, tuple(causes)
         super().__init__(result)
+
+        def size(value: float) -> str:
+            return f"{value:.3g} rad" if angle else f"{value * 1e3:.3g} mm"
+
         found = (
-            f"an equilibrium exists up to a squeeze of {squeeze_reached * 1e3:.3g} mm"
+            f"an equilibrium exists up to a squeeze of {size(squeeze_reached)}"
             if squeeze_reached > 0.0
             else "no squeeze past first contact has an equilibrium"
         )
         because = "; ".join(self.causes) if self.causes else f"the solver: {result.reason}"
         self.args = (
-            f"squeeze {squeeze * 1e3:.3g} mm: no equilibrium of the initial grasp there; "
+            f"squeeze {size(squeeze)}: no equilibrium of the initial grasp there; "
             f"{found}; at the failure: {because}",
         )
 
@@ -323,7 +334,8 @@ def fingers_meet(grasp: Grasp, q: FloatArray, held: Sequence[int] = ()) -> str |
     if touching.size == 0:
         return None
     k = int(touching[np.argmin(d.gap[touching])])
-    where = 0.5 * (d.point_a[k] + d.point_b[k]) * 1e3
+    # [mm], rounded as printed; + 0.0 makes a −0.00 (a point on the plane x = 0 to rounding) 0.00
+    where = np.round(0.5 * (d.point_a[k] + d.point_b[k]) * 1e3, 2) + 0.0
     return (
         f"the fingers meet at {bodies.pairs[k].label} (palm frame x {where[0]:.2f} mm, "
         f"y {where[1]:.2f} mm, z {where[2]:.2f} mm) before touching the object"
@@ -466,7 +478,8 @@ def initial_grasp(
             )
             if not causes and done == 0.0:
                 causes = squeeze_resisted(grasp, alpha_touch, touch_q, closing, settings)
-            raise SqueezeNotReached(result, squeeze, done, causes)
+            angle = input_dimension(grasp.hand) == "angle"
+            raise SqueezeNotReached(result, squeeze, done, causes, angle=angle)
         break
 
     return InitialGrasp(

@@ -180,6 +180,16 @@ class ReachableMap:
         touching = self.meta.get("bodies", "ignore") in TOUCHING_MODES
         return -PENETRATION_TOL if touching else 0.0
 
+    @property
+    def interpenetrating(self) -> NDArray[np.bool_]:
+        """Which nodes' bodies pass through each other, ``(N,)``: a clearance below 0, or with
+        body contacts below −``PENETRATION_TOL`` (a held contact's own gap is 0 only to
+        hpp-fcl's rounding, e.g. −3·10⁻¹³ m); ``False`` where no clearance was measured."""
+        n = self.grid.shape[0]
+        if self.clearance.size != n:
+            return np.zeros(n, dtype=bool)
+        return np.asarray(self.clearance < self._overlap)
+
     def summary(self) -> dict[str, Any]:
         """The JSON summary of ``underact map``: node counts, extents (SI), area, speed."""
         ok = self.stable
@@ -189,7 +199,7 @@ class ReachableMap:
                 "visited": int(self.grid.shape[0]),
                 "stable": int(ok.sum()),
                 "rejected": self.rejected_by_reason(),
-                "fingers_interpenetrating": int(np.sum(self.clearance[ok] < self._overlap)),
+                "fingers_interpenetrating": int(np.sum(self.interpenetrating[ok])),
                 "with_body_contacts": int(np.sum(self.held_bodies[ok] > 0)),
             },
             "bodies": self.meta.get("bodies", "ignore"),

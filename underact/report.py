@@ -237,6 +237,7 @@ class Report:
         if self.rules is not None:
             r = self.rules
             out["design_rules"] = {
+                "evaluated": r.evaluated,
                 "elastic_restoration": {
                     "passes": r.restores,
                     "smallest_eigenvalue": r.elastic_restoration,

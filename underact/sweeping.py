@@ -724,17 +724,18 @@ def _smallest_eigenvalue(matrix: np.ndarray) -> float:
 def map_metrics(reachable: Any) -> dict[str, Any]:
     """The map's row metrics: node counts, workspace areas [m²], extents, friction range.
 
-    Physically possible nodes are stable nodes whose fingers do not interpenetrate
-    (``clearance ≥ 0``; without collision geometry nothing is checked, and every stable node
-    counts: :attr:`~underact.model.HandModel.body_coverage` says which bodies are unchecked);
+    Physically possible nodes are stable nodes whose bodies do not pass through each other
+    (:attr:`~underact.manifold.ReachableMap.interpenetrating` false: a clearance of at least 0,
+    or −``PENETRATION_TOL`` with body contacts, whose held contacts' gaps are 0 only to
+    rounding; without collision geometry nothing is checked, and every stable node counts:
+    :attr:`~underact.model.HandModel.body_coverage` says which bodies are unchecked);
     ``workspace_area_possible`` is the area of their mesh alone.
     """
     from dataclasses import replace
 
     summary = reachable.summary()
     stable = reachable.stable
-    clearance = reachable.clearance
-    touching = np.asarray(clearance) < 0.0 if np.size(clearance) else np.zeros(stable.shape, bool)
+    touching = reachable.interpenetrating
     possible = stable & ~touching
     only_possible = replace(reachable, reason=np.where(touching, "fingers", reachable.reason))
     out: dict[str, Any] = {

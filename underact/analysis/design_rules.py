@@ -71,6 +71,9 @@ class DesignRules:
         buckling: The squeeze continuation: where the grasp is first lost (or the fingers
             meet) and why.
         flagged: Pads whose contact force points at the finger's instant centre.
+        evaluated: Whether rules 1 and 2 were checked: ``False`` where there is no converged
+            equilibrium to check them on (then ``elastic_restoration`` is NaN and neither
+            holds; the instant centres are those at first contact, if given).
     """
 
     elastic_restoration: float
@@ -80,6 +83,7 @@ class DesignRules:
     centres: tuple[FingerCentre, ...]
     buckling: BucklingSearch
     flagged: tuple[str, ...]
+    evaluated: bool = True
 
 
 def _finger_coordinates(grasp: Any, state: Any, contact: Any) -> NDArray[np.int64]:
@@ -491,6 +495,7 @@ def design_rules(
                 None, "not run: there is no squeezed equilibrium to start from", max_squeeze
             ),
             flagged=tuple(c.pad for c in centres if c.points_at_centre),
+            evaluated=False,
         )
     st = stability or analyse_stability(eq)
     state = g.state(eq.q)
