@@ -396,77 +396,118 @@ def feature_of(shape: Any, local: FloatArray, normal: FloatArray) -> Feature:
     cap but within :data:`_RIM_REACH` of one, its normal along that one's to within
     :data:`_RIM_TOL`, is on it.
     """
+    return _feature(
+        _shape_info(shape), np.asarray(local, dtype=float), np.asarray(normal, dtype=float)
+    )
+
+
+def _shape_info(shape: Any) -> tuple[Any, ...]:
+    """What :func:`feature_of` reads of a shape, read once (a shape's kind and its dimensions
+    [m]): ``("convex", shape)``, ``("box", half sides)``, ``("sphere", r)``, ``("capsule", r,
+    h)``, ``("cylinder", r, h)`` (``h`` the half length) or ``("other",)``."""
     import coal
 
-    p = np.asarray(local, dtype=float)
-    n = np.asarray(normal, dtype=float)
-    zero = np.zeros(3)
     if isinstance(shape, coal.ConvexBase):
-        return _polytope_feature(shape, p, n)
+        return ("convex", shape)
     if isinstance(shape, coal.Box):
-        half = np.asarray(shape.halfSide, dtype=float)
-        sign = np.where(p >= 0.0, 1.0, -1.0)
-        on = (np.abs(np.abs(p) - half) <= FEATURE_TOL) & (n * sign > _NORMAL_TOL)
-        if on.sum() >= 3:
-            return Feature("point", sign * half, zero, 0.0)
-        if on.sum() == 2:
-            free = int(np.flatnonzero(~on)[0])
-            origin = np.where(on, sign * half, p)
-            direction = np.zeros(3)
-            direction[free] = 1.0
-            return Feature("line", origin, direction, 0.0)
-        if on.sum() == 1:
-            axis = int(np.flatnonzero(on)[0])
-            face = np.zeros(3)
-            face[axis] = sign[axis]
-            origin = p.copy()
-            origin[axis] = sign[axis] * half[axis]
-            return Feature("plane", origin, face, 0.0)
-        return Feature("point", p, zero, 0.0)
+        return ("box", tuple(np.asarray(shape.halfSide, dtype=float).tolist()))
     if isinstance(shape, coal.Sphere):
-        return Feature("point", zero, zero, float(shape.radius))
-    axis_z = np.array([0.0, 0.0, 1.0])
+        return ("sphere", float(shape.radius))
     if isinstance(shape, coal.Capsule):
-        r, h = float(shape.radius), float(shape.halfLength)
+        return ("capsule", float(shape.radius), float(shape.halfLength))
+    if isinstance(shape, coal.Cylinder):
+        return ("cylinder", float(shape.radius), float(shape.halfLength))
+    return ("other",)
+
+
+def _feature(info: tuple[Any, ...], p: FloatArray, n: FloatArray) -> Feature:
+    """:func:`feature_of` of the shape :func:`_shape_info` describes."""
+    kind = info[0]
+    zero = np.zeros(3)
+    if kind == "convex":
+        return _polytope_feature(info[1], p, n)
+    if kind == "box":
+        return _box_feature(info[1], p, n)
+    if kind == "sphere":
+        return Feature("point", zero, zero, info[1])
+    axis_z = np.array([0.0, 0.0, 1.0])
+    if kind == "capsule":
+        r, h = info[1], info[2]
         if abs(p[2]) < h - FEATURE_TOL or abs(n[2]) <= _NORMAL_TOL:
             return Feature("line", np.array([0.0, 0.0, np.clip(p[2], -h, h)]), axis_z, r)
         return Feature("point", np.array([0.0, 0.0, np.copysign(h, p[2])]), zero, r)
-    if isinstance(shape, coal.Cylinder):
-        r, h = float(shape.radius), float(shape.halfLength)
-        radial = float(np.hypot(p[0], p[1]))
-        n_radial, n_axial = float(np.hypot(n[0], n[1])), float(n[2] * np.sign(p[2]))
+    if kind == "cylinder":
+        r, h = info[1], info[2]
+        (p0, p1, p2), (n0, n1, n2) = p.tolist(), n.tolist()  # (floats: fewer numpy calls)
+        radial = float(np.hypot(p0, p1))
+        # n₂ sign(p₂) (where the sign is 0 or NaN, 0: either is never above a bound)
+        n_radial = float(np.hypot(n0, n1))
+        n_axial = n2 if p2 > 0.0 else -n2 if p2 < 0.0 else 0.0
         side = abs(radial - r) <= FEATURE_TOL and n_radial > _NORMAL_TOL
-        cap = abs(abs(p[2]) - h) <= FEATURE_TOL and n_axial > _NORMAL_TOL
-        bound = _RIM_TOL * float(np.linalg.norm(n))
+        cap = abs(abs(p2) - h) <= FEATURE_TOL and n_axial > _NORMAL_TOL
+        bound = _RIM_TOL * math.sqrt(float(n.dot(n)))  # (numpy.linalg.norm's, for less)
         # a normal only the rim has, at a witness near the rim (GJK's, up to a chord's
         # sagitta inside the surface): the rim, whatever FEATURE_TOL says of side and cap
         rim = (
             n_radial > bound
             and n_axial > bound
             and abs(radial - r) <= _RIM_REACH
-            and abs(abs(p[2]) - h) <= _RIM_REACH
+            and abs(abs(p2) - h) <= _RIM_REACH
         )
         if not (side or cap or rim):  # a witness off the surface by up to a chord's sagitta:
             # on the side or the cap if the normal is theirs (to within _RIM_TOL)
-            side = abs(radial - r) <= _RIM_REACH and abs(p[2]) < h and abs(n[2]) <= bound
-            cap = abs(abs(p[2]) - h) <= _RIM_REACH and radial < r and n_radial <= bound
+            side = abs(radial - r) <= _RIM_REACH and abs(p2) < h and abs(n2) <= bound
+            cap = abs(abs(p2) - h) <= _RIM_REACH and radial < r and n_radial <= bound
             side, cap = side and n_radial > bound, cap and n_axial > bound
         if side and not cap and not rim:
-            return Feature("line", np.array([0.0, 0.0, p[2]]), axis_z, r)
+            return Feature("line", np.array([0.0, 0.0, p2]), axis_z, r)
         if cap and not side and not rim:  # (the witness moved onto the cap's plane)
-            origin = np.array([p[0], p[1], np.copysign(h, p[2])])
-            return Feature("plane", origin, np.copysign(1.0, p[2]) * axis_z, 0.0)
+            origin = np.array([p0, p1, math.copysign(h, p2)])
+            return Feature("plane", origin, math.copysign(1.0, p2) * axis_z, 0.0)
         if rim or (side and cap and n_radial > bound):
             return Feature(
                 "circle",
-                np.array([0.0, 0.0, np.copysign(h, p[2])]),
-                np.copysign(1.0, p[2]) * axis_z,
+                np.array([0.0, 0.0, math.copysign(h, p2)]),
+                math.copysign(1.0, p2) * axis_z,
                 0.0,
                 ring=r,
                 e1=np.array([1.0, 0.0, 0.0]),
                 e2=np.array([0.0, 1.0, 0.0]),
-                angle=float(np.arctan2(p[1], p[0])),
+                angle=float(np.arctan2(p1, p0)),
             )
+    return Feature("point", p, zero, 0.0)
+
+
+def _box_feature(half: tuple[float, float, float], p: FloatArray, n: FloatArray) -> Feature:
+    """:func:`feature_of` of a box of half sides ``half`` [m] (in floats: the box's rule on
+    three coordinates costs less than numpy's calls on three-vectors)."""
+    ps, ns = p.tolist(), n.tolist()
+    sign = [1.0 if x >= 0.0 else -1.0 for x in ps]
+    on = [
+        abs(abs(x) - h) <= FEATURE_TOL and m * sg > _NORMAL_TOL
+        for x, h, m, sg in zip(ps, half, ns, sign, strict=True)
+    ]
+    count = sum(on)
+    zero = np.zeros(3)
+    if count >= 3:
+        return Feature(
+            "point", np.array([sg * h for sg, h in zip(sign, half, strict=True)]), zero, 0.0
+        )
+    if count == 2:
+        free = on.index(False)
+        origin = np.array(
+            [sg * h if o else x for sg, h, o, x in zip(sign, half, on, ps, strict=True)]
+        )
+        direction = np.zeros(3)
+        direction[free] = 1.0
+        return Feature("line", origin, direction, 0.0)
+    if count == 1:
+        axis = on.index(True)
+        face = np.zeros(3)
+        face[axis] = sign[axis]
+        origin = p.copy()
+        origin[axis] = sign[axis] * half[axis]
+        return Feature("plane", origin, face, 0.0)
     return Feature("point", p, zero, 0.0)
 
 
@@ -1052,12 +1093,17 @@ class BodyContacts:
     #: a vector fixed when it is created; reading through these costs a seventh of iterating
     #: over it anew, 5 µs against 35 µs for the tripod's 37 pairs).
     _results: list[Any] = field(default_factory=list, repr=False)
+    #: What :func:`feature_of` reads of each shape (:func:`_shape_info`), read once.
+    _info: list[tuple[Any, ...]] = field(default_factory=list, repr=False)
+    #: :meth:`_members` of each sequence of pairs asked for.
+    _member_lists: dict[tuple[int, ...], list[int]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         self._shape_in_frame = [
             (np.array(m.rotation), np.array(m.translation)) for m in self._placements
         ]
         self._results = list(self._geometry_data.distanceResults)
+        self._info = [_shape_info(shape) for shape in self._shapes]
 
     @classmethod
     def of(
@@ -1249,24 +1295,29 @@ class BodyContacts:
         gaps = np.array([r.min_distance for r in results])
         for k in np.flatnonzero(~(gaps > 0.0)).tolist():  # through, touching, or no number
             r = results[k]
-            answer = (float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
-            if not self._plausible(k, answer):
-                gaps[k] = self._query(k)[0]  # again, and NaN if still no distance
+            if not self._plausible(k, self._answer(r)):
+                gaps[k] = self._query_gap(k)  # again, and NaN if still no distance
         return gaps
 
     def pair_geometry(self, k: int, d: Distances, *, world: bool = False) -> PairGeometry:
         """The gap model of pair ``k`` from the distances ``d`` at one configuration (the
         geometry placements of that configuration still in the geometry data); ``world``: its
         items in world coordinates at this configuration instead of in the bodies' frames."""
+        return self._pair_geometry(k, d.point_a[k], d.point_b[k], d.normal[k], world)
+
+    def _pair_geometry(
+        self, k: int, pa: FloatArray, pb: FloatArray, normal: FloatArray, world: bool
+    ) -> PairGeometry:
+        """:meth:`pair_geometry` of pair ``k`` from its witness points ``pa``, ``pb`` and
+        normal (world coordinates [m])."""
         i, j = self._ends[k]
         placed = self._geometry_data.oMg
         oMg_a, oMg_b = placed[i], placed[j]
         ra, ta, rb, tb = oMg_a.rotation, oMg_a.translation, oMg_b.rotation, oMg_b.translation
-        pa, pb, normal = d.point_a[k], d.point_b[k], d.normal[k]
         wa_s, wb_s = (pa - ta) @ ra, (pb - tb) @ rb  # in the shapes' frames
         na_s = normal @ ra
-        fa_s = feature_of(self._shapes[i], wa_s, na_s)
-        fb_s = feature_of(self._shapes[j], wb_s, -(normal @ rb))
+        fa_s = _feature(self._info[i], wa_s, na_s)
+        fb_s = _feature(self._info[j], wb_s, -(normal @ rb))
         sign = 0.0
         if fa_s.kind == "line" and fb_s.kind == "line":  # sign((u_a × u_b)·n), in floats
             (a0, a1, a2), (b0, b1, b2) = (
@@ -1317,13 +1368,31 @@ class BodyContacts:
         self, q_pin: FloatArray, pairs: Sequence[int], *, closest: bool, world: bool
     ) -> list[PairGeometry]:
         """The gap models of ``pairs`` at one configuration (``closest``: of the closest pair
-        of each one's group, :meth:`touching`; ``world``: items in world coordinates)."""
-        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
-        d = self.active_distances(q_pin, members)
-        chosen = self.touching(pairs, d.gap) if closest else [int(k) for k in pairs]
-        return [self.pair_geometry(k, d, world=world) for k in chosen]
+        of each one's group, :meth:`touching`; ``world``: items in world coordinates).
 
-    def touching(self, active: Sequence[int], gaps: FloatArray) -> list[int]:
+        Every pair of their groups is asked for its distance alone (:meth:`_query_gap`); the
+        witness points and normal are read only of the pairs chosen (the answers
+        :meth:`active_distances` gives, without its arrays of every pair)."""
+        members = self._members(pairs) if closest else sorted({int(k) for k in pairs})
+        pin.updateGeometryPlacements(
+            self.model, self._data, self.geometry, self._geometry_data, q_pin
+        )
+        gap = [0.0] * len(self.pairs)
+        for k in members:
+            gap[k] = self._query_gap(k)
+        chosen = self.touching(pairs, gap) if closest else [int(k) for k in pairs]
+        out = []
+        for k in chosen:
+            if math.isnan(gap[k]):
+                nan = np.full(3, np.nan)
+                out.append(self._pair_geometry(k, nan, nan, nan, world))
+            else:
+                r = self._results[k]
+                pa, pb, normal = r.getNearestPoint1(), r.getNearestPoint2(), r.normal
+                out.append(self._pair_geometry(k, pa, pb, normal, world))
+        return out
+
+    def touching(self, active: Sequence[int], gaps: FloatArray | Sequence[float]) -> list[int]:
         """For each active pair, the pair of its group (:attr:`groups`) of least gap in
         ``gaps`` (the first of a tie): the shapes of the two bodies that touch.
 
@@ -1336,7 +1405,12 @@ class BodyContacts:
 
     def _members(self, active: Sequence[int]) -> list[int]:
         """Every pair of the groups of ``active``, in index order."""
-        return sorted({m for k in active for m in self.groups[int(k)]})
+        key = tuple(int(k) for k in active)
+        members = self._member_lists.get(key)
+        if members is None:
+            members = sorted({m for k in key for m in self.groups[k]})
+            self._member_lists[key] = members
+        return members
 
     def active_distances(self, q_pin: FloatArray, active: Sequence[int]) -> Distances:
         """:meth:`distances` of the ``active`` pairs only (rows in that order)."""
@@ -1353,37 +1427,59 @@ class BodyContacts:
     def _query(self, k: int) -> tuple[float, FloatArray, FloatArray, FloatArray]:
         """hpp-fcl's distance, witnesses and normal of pair ``k`` (placements updated). Where
         its tight iterations end without a number (EPA on nearly coincident curved shapes), the
-        query is repeated at hpp-fcl's default tolerance (10⁻⁶ m)."""
+        query is repeated at hpp-fcl's default tolerance (10⁻⁶ m); NaN where that too gives no
+        distance (:meth:`_query_gap`)."""
+        gap = self._query_gap(k)
+        if math.isnan(gap):
+            nan = np.full(3, np.nan)  # no distance here: the solver stops this configuration
+            return gap, nan, nan, nan
+        r = self._results[k]
+        return gap, r.getNearestPoint1(), r.getNearestPoint2(), r.normal
+
+    def _query_gap(self, k: int) -> float:
+        """The distance of :meth:`_query` alone (its witnesses and normal left in the pair's
+        distance result, :attr:`_results`, unless NaN)."""
         r = pin.computeDistance(self.geometry, self._geometry_data, k)
-        out = (float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
-        if self._plausible(k, out):
-            return out
+        if self._plausible(k, self._answer(r)):
+            return float(r.min_distance)
         req = self._geometry_data.distanceRequests[k]
         req.gjk_tolerance = req.epa_tolerance = 1e-6
         try:
             r = pin.computeDistance(self.geometry, self._geometry_data, k)
-            out = (float(r.min_distance), r.getNearestPoint1(), r.getNearestPoint2(), r.normal)
         finally:
             req.gjk_tolerance = req.epa_tolerance = _QUERY_TOL
-        if self._plausible(k, out):
-            return out
-        nan = np.full(3, np.nan)  # no distance here: the solver stops this configuration
-        return float("nan"), nan, nan, nan
+        if self._plausible(k, self._answer(r)):
+            return float(r.min_distance)
+        return float("nan")
 
-    def _plausible(self, k: int, out: tuple[float, FloatArray, FloatArray, FloatArray]) -> bool:
+    @staticmethod
+    def _answer(r: Any) -> tuple[float, FloatArray | None, FloatArray | None, FloatArray]:
+        """hpp-fcl's distance result as :meth:`_plausible` reads it: the witness points only
+        where the distance is not positive (``None`` where they are not read)."""
+        gap = float(r.min_distance)
+        if gap > 0.0:
+            return gap, None, None, r.normal
+        return gap, r.getNearestPoint1(), r.getNearestPoint2(), r.normal
+
+    def _plausible(
+        self, k: int, out: tuple[float, FloatArray | None, FloatArray | None, FloatArray]
+    ) -> bool:
         """Whether hpp-fcl's answer for pair ``k`` is a distance: finite, with each witness
         point within its shape's bounding sphere (deep interpenetration can leave EPA with
-        points at ±10³⁰⁸ m, which are finite)."""
+        points at ±10³⁰⁸ m, which are finite; they are read only where the distance is not
+        positive, and may be ``None`` where it is)."""
         gap, pa, pb, normal = out
-        if not (math.isfinite(gap) and bool(np.isfinite(normal).all())):
+        n0, n1, n2 = np.asarray(normal, dtype=float).tolist()
+        if not all(map(math.isfinite, (gap, n0, n1, n2))):
             return False
         if gap > 0.0:  # GJK's witnesses of shapes apart are on them
             return True
         placed = self._geometry_data.oMg
         for point, g in zip((pa, pb), self._ends[k], strict=True):
+            assert point is not None
             offset = np.asarray(point) - placed[g].translation
             reach = self._reach[g]
-            if not float(np.abs(offset).max()) <= reach:  # (no square of 10³⁰⁸)
+            if not all(abs(x) <= reach for x in offset.tolist()):  # (no square of 10³⁰⁸)
                 return False
             if not float(offset @ offset) <= reach * reach:
                 return False
