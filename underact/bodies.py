@@ -1717,6 +1717,7 @@ class _CaseRows:
     grad: FloatArray  # (N, k, 3)
     hess: FloatArray | None  # (N, 3k, 3k), order 2
     jac: FloatArray  # (N, 3k, nv), the items' Jacobians
+    local: FloatArray | None = None  # (k, N, 3), the items in their frames (order 2)
 
 
 @dataclass
@@ -1796,12 +1797,14 @@ def _case_items(
     geoms: Sequence[Sequence[PairGeometry]],
     entries: list[tuple[int, int]],
     order: int = 1,
-) -> tuple[list[GapModel], NDArray[np.intp], FloatArray, FloatArray | None, NDArray[np.intp]]:
+) -> tuple[
+    list[GapModel], NDArray[np.intp], FloatArray, FloatArray | None, NDArray[np.intp], FloatArray
+]:
     """The models of ``entries`` (one case, ``k`` items each), their configurations (N,), and
-    their items' world values ``(k, N, 3)``, (``order ≥ 1``) Jacobians ``(k, N, 3, nv)`` and
-    frames ``(k, N)``: ``x = o + R l`` and ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a
-    frame, ``R l`` and ``−[R l]× J_ω`` of a vector, every item of every entry at once (from
-    the frames ``read``)."""
+    their items' world values ``(k, N, 3)``, (``order ≥ 1``) Jacobians ``(k, N, 3, nv)``,
+    frames ``(k, N)`` and coordinates in their frames ``(k, N, 3)``: ``x = o + R l`` and
+    ``J_o − [R l]× J_ω`` of a point ``l`` fixed in a frame, ``R l`` and ``−[R l]× J_ω`` of a
+    vector, every item of every entry at once (from the frames ``read``)."""
     pgs = [geoms[b][r] for b, r in entries]
     models = [pg.model for pg in pgs]
     rows = np.array([b for b, _ in entries], dtype=np.intp)
@@ -1811,16 +1814,17 @@ def _case_items(
     at = (read.slot[frames], rows)  # each item's frame among those read, and its configuration
     r = matvec(read.rot[at], local)  # (k, N, 3)
     x = r.copy()
+    points = (at[0][point], rows)  # (the points' frames and configurations only)
     if point.any():
-        x[point] += read.pos[at][point]
+        x[point] += read.pos[points]
     if not order:
-        return models, rows, x, None, frames
+        return models, rows, x, None, frames, local
     assert read.jac is not None
     jac = read.jac[at]  # (k, N, 6, nv)
     jx = -cross_matrix(r) @ jac[..., 3:, :]  # ω × r
     if point.any():
-        jx[point] += jac[point][..., :3, :]
-    return models, rows, x, jx, frames
+        jx[point] += read.jac[points][..., :3, :]
+    return models, rows, x, jx, frames, local
 
 
 def _evaluate_rows(
@@ -1845,7 +1849,7 @@ def _evaluate_rows(
     read = _FramesRead.of(state, geoms, order) if by_case else None
     for case, entries in by_case.items():
         assert read is not None
-        models, rows, x, jx, frames = _case_items(read, geoms, entries, order)
+        models, rows, x, jx, frames, local = _case_items(read, geoms, entries, order)
         value, grad, hess = _case_derivatives(case, models, list(x), order)
         slots = np.array([r for _, r in entries], dtype=np.intp)
         gap[rows, slots] = value
@@ -1853,7 +1857,8 @@ def _evaluate_rows(
             assert grad is not None and jx is not None
             J = jx.swapaxes(0, 1).reshape(len(rows), -1, state.nv)  # (N, 3k, nv)
             jac[rows, slots] = (grad.reshape(len(rows), 1, -1) @ J)[:, 0]
-            cases.append(_CaseRows(rows, slots, models, frames, grad, hess, J))
+            kept = local if order >= 2 else None
+            cases.append(_CaseRows(rows, slots, models, frames, grad, hess, J, kept))
     return gap, jac, cases
 
 
@@ -1875,19 +1880,33 @@ def _curvature_rows(
             continue
         assert c.hess is not None
         J = c.jac
-        np.add.at(out, c.rows, w[:, None, None] * (J.swapaxes(-1, -2) @ c.hess @ J))
+        first_term = w[:, None, None] * (J.swapaxes(-1, -2) @ c.hess @ J)
+        if c.rows.size < 2 or bool(np.all(c.rows[1:] > c.rows[:-1])):  # each once
+            out[c.rows] += first_term
+        else:
+            np.add.at(out, c.rows, first_term)
         wg = w[:, None, None] * c.grad  # (N, k, 3)
+        slots = list(dict.fromkeys(c.slots.tolist()))
+        held = w != 0.0
+        in_slot = [held & (c.slots == s) for s in slots] if len(slots) > 1 else [held]
         for i, first in enumerate(c.models[0].items):
             frames = c.frames[i]
-            for f in dict.fromkeys(frames.tolist()):
-                for s in dict.fromkeys(c.slots.tolist()):
-                    sel = np.flatnonzero((frames == f) & (c.slots == s) & (w != 0.0))
+            each_frame = list(dict.fromkeys(frames.tolist()))
+            for f in each_frame:
+                on = frames == f if len(each_frame) > 1 else None
+                for mask in in_slot:
+                    sel = np.flatnonzero(mask if on is None else on & mask)
                     if not sel.size:
                         continue
                     local = np.zeros((n_conf, 3))
                     weight = np.zeros((n_conf, 3))
-                    local[c.rows[sel]] = [c.models[n].items[i].local for n in sel.tolist()]
-                    weight[c.rows[sel]] = wg[sel, i]
+                    at = c.rows[sel]
+                    local[at] = (
+                        c.local[i, sel]
+                        if c.local is not None
+                        else [c.models[n].items[i].local for n in sel.tolist()]
+                    )
+                    weight[at] = wg[sel, i]
                     terms.setdefault(f, []).append((local, weight, first.point))
     for frame, each in terms.items():
         if not state.shape:
