@@ -105,6 +105,40 @@ def test_gap_rows_match_hpp_fcl_and_central_differences(pinch_in_contact: Any) -
     assert {"plane-point", "point-line"} <= checked
 
 
+def test_held_geometry_is_that_of_the_distances_of_every_member(pinch_in_contact: Any) -> None:
+    """The gap models the rows hold (each group member asked for its distance alone, the
+    witnesses read of the closest only) are those of the pair :meth:`touching` picks from
+    :meth:`active_distances` of the whole group, built by :meth:`pair_geometry`, to the bit:
+    at the grasp and at configurations moved from it (fingertips through each other, apart)."""
+    grasp, eq = pinch_in_contact
+    bodies = grasp.bodies
+    rng = np.random.default_rng(3)
+    qs = [eq.q] + [grasp.integrate(eq.q, 0.05 * rng.normal(size=grasp.nv)) for _ in range(8)]
+    seen = set()
+    for q in qs:
+        q_pin = grasp.to_pinocchio(q)
+        for k in range(len(bodies.pairs)):
+            d = bodies.active_distances(q_pin, bodies.groups[k])
+            (closest,) = bodies.touching([k], d.gap)
+            for world in (False, True):
+                expected = bodies.pair_geometry(closest, d, world=world)
+                (got,) = bodies._chosen(q_pin, [k], closest=True, world=world)
+                assert got.pair == expected.pair and got.frames == expected.frames
+                a, b = got.model, expected.model
+                assert (a.case, a.radius, a.sign, a.ring, a.angle) == (
+                    b.case,
+                    b.radius,
+                    b.sign,
+                    b.ring,
+                    b.angle,
+                )
+                for x, y in zip(a.items, b.items, strict=True):
+                    assert (x.side, x.point) == (y.side, y.point)
+                    assert np.array_equal(x.local, y.local, equal_nan=True)
+                seen.add(a.case)
+    assert {"plane-point", "point-line"} <= seen
+
+
 def test_the_paper_case_keeps_its_fingertips_apart(pinch_in_contact: Any) -> None:
     """ihy-pinch at 25 mm (the paper's case, 2 mm squeeze): with the T42-based geometry the
     fingertips stay apart, no body pair is held, and the numbers are those of the pads alone."""

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
@@ -608,10 +608,17 @@ _PREV = np.array([2, 0, 1])
 
 
 def _moved(feature: Feature, R: FloatArray, t: FloatArray) -> Feature:
-    """The feature under the placement ``x ↦ R x + t``."""
-    origin, direction = R @ feature.origin + t, R @ feature.direction
+    """The feature under the placement ``x ↦ R x + t`` (a point's direction stays zero)."""
+    origin = R @ feature.origin + t
+    if feature.kind == "point":
+        return Feature(
+            "point", origin, feature.direction, feature.radius, e1=feature.e1, e2=feature.e2
+        )
+    direction = R @ feature.direction
     if feature.kind != "circle":
-        return Feature(feature.kind, origin, direction, feature.radius)
+        return Feature(
+            feature.kind, origin, direction, feature.radius, e1=feature.e1, e2=feature.e2
+        )
     return Feature(
         "circle",
         origin,
@@ -714,14 +721,27 @@ def gap_model(
     (exact to first order). A rim (``circle``) against a face, a rounded point or a rounded
     line is the ``circle-*`` case (:func:`gap_function`); on a rim or a sharp vertex or edge it
     is taken as a vertex at its witness (``wa`` or ``wb``)."""
+    return _gap_model(fa, fb, line_sign, lambda: (wb, normal_a, wa))
+
+
+#: The witness points and normal a gap model may read, ``(wb, normal_a, wa)`` (:func:`gap_model`).
+_Witnesses = tuple[FloatArray, FloatArray | None, FloatArray | None]
+
+
+def _gap_model(
+    fa: Feature, fb: Feature, line_sign: float, witnesses: Callable[[], _Witnesses]
+) -> GapModel:
+    """:func:`gap_model`, the witnesses and normal got from ``witnesses()`` only where they
+    are read (a rim taken as a vertex, a face on a face, two sharp features)."""
     if "circle" in (fa.kind, fb.kind):
         rim = _rim_model(fa, fb)
         if rim is not None:
             return rim
+        wb, _, wa = witnesses()
         fa, fb = _rim_vertex(fa, wa), _rim_vertex(fb, wb)
     z = np.zeros(3)
     if fa.kind == "plane" and fb.kind == "plane":  # face on face: the witness of b as a vertex
-        fb = Feature("point", np.asarray(wb, dtype=float), z, 0.0)
+        fb = Feature("point", np.asarray(witnesses()[0], dtype=float), z, 0.0)
     if fa.kind == "plane" or fb.kind == "plane":
         plane, other, ps = (fa, fb, 0) if fa.kind == "plane" else (fb, fa, 1)
         radius = other.radius
@@ -733,14 +753,16 @@ def gap_model(
         return GapModel("plane-point", items, radius)
     radius = fa.radius + fb.radius
     sharp = radius == 0.0 and "point" in (fa.kind, fb.kind)
-    if sharp and normal_a is not None and wa is not None:
-        point_b = fb.origin if fb.kind == "point" else np.asarray(wb, dtype=float)
-        items = [
-            _Item(0, np.asarray(normal_a, dtype=float), False),
-            _Item(0, np.asarray(wa, dtype=float), True),
-            _Item(1, point_b, True),
-        ]
-        return GapModel("plane-point", items, 0.0)
+    if sharp:
+        witness_b, normal_a, witness_a = witnesses()
+        if normal_a is not None and witness_a is not None:
+            point_b = fb.origin if fb.kind == "point" else np.asarray(witness_b, dtype=float)
+            items = [
+                _Item(0, np.asarray(normal_a, dtype=float), False),
+                _Item(0, np.asarray(witness_a, dtype=float), True),
+                _Item(1, point_b, True),
+            ]
+            return GapModel("plane-point", items, 0.0)
     if fa.kind == "point" and fb.kind == "point":
         return GapModel(
             "point-point", [_Item(0, fa.origin, True), _Item(1, fb.origin, True)], radius
@@ -1329,14 +1351,13 @@ class BodyContacts:
                 n0, n1, n2 = normal.tolist()
                 sign = 1.0 if v0 * n0 + v1 * n1 + v2 * n2 >= 0.0 else -1.0
         if world:  # the model on world values (the geometry placements of this configuration)
-            fa, fb, wb = _moved(fa_s, ra, ta), _moved(fb_s, rb, tb), pb
-            na, wa = normal, pa
+            fa, fb = _moved(fa_s, ra, ta), _moved(fb_s, rb, tb)
+            model = _gap_model(fa, fb, sign, lambda: (pb, normal, pa))
         else:
             (sa, oa), (sb, ob) = self._shape_in_frame[i], self._shape_in_frame[j]
             fa, fb = _moved(fa_s, sa, oa), _moved(fb_s, sb, ob)
-            wb = sb @ wb_s + ob
-            na, wa = sa @ na_s, sa @ wa_s + oa
-        model = gap_model(fa, fb, wb, sign, na, wa)
+            # (the witnesses in the bodies' frames: only where the model reads them)
+            model = _gap_model(fa, fb, sign, lambda: (sb @ wb_s + ob, sa @ na_s, sa @ wa_s + oa))
         return PairGeometry(self.pairs[k], (self._frames[i], self._frames[j]), model)
 
     def gap_values(self, q_pin: FloatArray, active: Sequence[int]) -> FloatArray:
