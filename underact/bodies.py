@@ -1461,8 +1461,12 @@ class BodyContacts:
         """The distance of :meth:`_query` alone (its witnesses and normal left in the pair's
         distance result, :attr:`_results`, unless NaN)."""
         r = pin.computeDistance(self.geometry, self._geometry_data, k)
-        if self._plausible(k, self._answer(r)):
-            return float(r.min_distance)
+        gap = float(r.min_distance)
+        if gap > 0.0:  # (_answer's, inline: the witnesses are not read)
+            if self._plausible(k, (gap, None, None, r.normal)):
+                return gap
+        elif self._plausible(k, (gap, r.getNearestPoint1(), r.getNearestPoint2(), r.normal)):
+            return gap
         req = self._geometry_data.distanceRequests[k]
         req.gjk_tolerance = req.epa_tolerance = 1e-6
         try:
