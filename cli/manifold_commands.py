@@ -138,7 +138,18 @@ def map(args: argparse.Namespace) -> int:
         f"nodes (step {_in_unit(step, grasp)}) in {summary['seconds']:.3g} s "
         f"({summary['nodes_per_second'] or 0:.4g} nodes/s)"
     )
-    if summary["root_rejected"]:
+    if summary["root_rejected"] == "limit" and root.active_limits:
+        # report counts a grasp on its stops as stable (its limits are constraint rows, met);
+        # the map keeps grasps off their limits: say which limit, not "a condition fails"
+        out.print(
+            "[yellow]the initial grasp rests on a limit[/yellow] "
+            f"({literal(', '.join(root.active_limits.labels))}): the map keeps only grasps "
+            "off their limits (there a coordinate stops following the inputs), so it has "
+            "nowhere to start; a smaller --squeeze may start it off the limit (`underact "
+            "report` counts a grasp on its limits as stable and lists them under 'within "
+            "limits')"
+        )
+    elif summary["root_rejected"]:
         out.print(
             f"[yellow]the initial grasp itself is not a stable grasp[/yellow] "
             f"({literal(summary['root_rejected'])}): the map has nowhere to start; "

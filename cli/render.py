@@ -169,12 +169,16 @@ def _print_forces(out: Any, d: dict[str, Any]) -> None:
             fmt(c["moment"], Mo),
         )
     out.print(table)
+    tendons = d["forces"]["tendons"]
+    # a direct drive's or a synergy's effort is a torque: say which the line lists
+    pulled = {t.get("unit", F) == F for t in tendons}
+    title = {
+        frozenset({True}): "Tendon tensions",
+        frozenset({False}): "Input torques",
+    }.get(frozenset(pulled), "Input tensions and torques")
     out.print(
-        "Tendon tensions: "
-        + ", ".join(
-            f"{literal(t['name'])} {fmt(t['tension'], t.get('unit', F))}"
-            for t in d["forces"]["tendons"]
-        )
+        f"{title}: "
+        + ", ".join(f"{literal(t['name'])} {fmt(t['tension'], t.get('unit', F))}" for t in tendons)
     )
 
 

@@ -91,3 +91,22 @@ def test_a_map_whose_initial_grasp_is_rejected_says_so(capsys: pytest.CaptureFix
     assert "the initial grasp itself is not a stable grasp (friction)" in out
     code, out, _ = run(capsys, *argv, "--json")
     assert json.loads(out)["root_rejected"] == "friction"
+
+
+def test_a_map_whose_initial_grasp_rests_on_a_limit_names_the_limit(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The 20 mm pinch squeezed 2 mm gives way sideways onto a distal stop: the report counts
+    that grasp as stable (its limit is a constraint row, met), the map keeps grasps off their
+    limits. The map names the limit rather than sending the user to a report in which no
+    condition fails."""
+    argv = ["ihy-pinch", "--object", "cylinder:diameter=20mm"]
+    code, out, err = run(capsys, "map", *argv, "--step", "0.5mm")
+    assert code == 0, err
+    assert "the initial grasp rests on a limit (f2_distal.mode1 upper)" in out
+    assert "shows which condition fails" not in out
+    code, out, err = run(capsys, "report", *argv, "--no-design-rules", "--json")
+    stability = json.loads(out)["stability"]
+    assert stability["stable"] and "f2_distal.mode1 upper" in json.loads(out)["equilibrium"][
+        "active_limits"
+    ]

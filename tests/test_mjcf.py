@@ -885,6 +885,13 @@ def test_robotiq_2f85_cli_inputs_are_angles(capsys: pytest.CaptureFixture[str]) 
     report = json.loads(out)
     assert report["initial_grasp"]["squeeze_unit"] == "rad"
     assert report["stability"]["stable"] is True
+    # its one input drives a joint: the text lists its effort as a torque, not a tension
+    code, out, err = run(
+        capsys, "report", "robotiq-2f85", "--object", "cylinder:diameter=40mm",
+        "--no-design-rules",
+    )  # fmt: skip
+    assert code == 0, err
+    assert "Input torques: fingers_actuator " in out and "Tendon tensions" not in out
 
 
 def test_robotiq_2f85_mimic_synergy_is_refused_and_base_is_read(
