@@ -107,6 +107,7 @@ def test_a_map_whose_initial_grasp_rests_on_a_limit_names_the_limit(
     assert "shows which condition fails" not in out
     code, out, err = run(capsys, "report", *argv, "--no-design-rules", "--json")
     stability = json.loads(out)["stability"]
-    assert stability["stable"] and "f2_distal.mode1 upper" in json.loads(out)["equilibrium"][
-        "active_limits"
-    ]
+    assert (
+        stability["stable"]
+        and "f2_distal.mode1 upper" in json.loads(out)["equilibrium"]["active_limits"]
+    )
