@@ -29,7 +29,12 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from underact.analysis.stability import MIN_NORMAL_FORCE, Stability, analyse_stability
+from underact.analysis.stability import (
+    MIN_NORMAL_FORCE,
+    ZERO_STIFFNESS_RTOL,
+    Stability,
+    analyse_stability,
+)
 from underact.equilibrium import Equilibrium, Status, build_equilibrium
 
 FloatArray = NDArray[np.float64]
@@ -267,6 +272,13 @@ def buckling_squeeze(
     sign = -np.ones(alpha0.size) if closing is None or not len(closing) else np.asarray(closing)
     settings = eq.settings
     first = analyse_stability(eq)
+    if not first.condition("positive reduced stiffness").satisfied:  # nothing to lose
+        return BucklingSearch(
+            None,
+            "not run: the grasp is not stable at the squeeze asked for (its reduced stiffness "
+            "is not positive)",
+            max_squeeze,
+        )
     done, reached, forces = 0.0, eq, tuple(f.normal for f in first.forces)
     softest = [(0.0, first.condition("positive reduced stiffness").margin)]  # (squeeze, λ)
     while done < max_squeeze * (1 - 1e-12):
@@ -505,7 +517,8 @@ def design_rules(
     normals = tuple(f.normal for f in st.forces)
     return DesignRules(
         elastic_restoration=float(eig[0]),
-        restores=bool(eig[0] > 0),
+        # zero to the rounding of ∇²V (stability.ZERO_STIFFNESS_RTOL) is no restoration
+        restores=bool(eig[0] > ZERO_STIFFNESS_RTOL * float(np.abs(hessV).max(initial=0.0))),
         normal_forces=normals,
         passive_force=all(n > 0 for n in normals),
         centres=centres,

@@ -156,7 +156,7 @@ def judge_batch(
         limited = np.array([bool(eq.active_limits) for eq in eqs])
         reasons[limited | (core.limit_clearance < -LIMIT_SLACK)] = Rejection.LIMIT.value
         reasons[~(core.weakest_normal > MIN_NORMAL_FORCE)] = Rejection.NORMAL_FORCE_LOST.value
-        reasons[~(core.smallest_eigenvalue > 0.0)] = Rejection.UNSTABLE.value
+        reasons[~core.positive_stiffness] = Rejection.UNSTABLE.value
         reasons[~core.independent] = Rejection.SINGULAR.value
         reasons[_collided(eqs)] = Rejection.COLLISION.value
         kept = np.flatnonzero(reasons == "")

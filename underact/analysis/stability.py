@@ -40,6 +40,12 @@ MIN_NORMAL_FORCE = 1e-6
 RANK_RTOL = 1e-9
 #: A coordinate this far past its limit [m or rad] still counts as within it.
 LIMIT_SLACK = 1e-9
+#: A reduced stiffness at most this fraction of ``S``'s largest entry is zero to the rounding
+#: of ``S`` (docs/derivations.md, "Stability"): a motion nothing resists. Two point contacts
+#: leave a sphere free to spin about the line through them: its eigenvalue comes out
+#: 5.3·10⁻¹⁷ N·m/rad against ``max|S|`` 1.1 (the Allegro pinch), about 50 roundings of ``S``;
+#: the bundled maps' stable nodes have at least 0.29 of their ``Zᵀ S Z``'s largest eigenvalue.
+ZERO_STIFFNESS_RTOL = 1e-11
 
 
 class ConditionName(str, Enum):
@@ -117,6 +123,8 @@ class StabilityCore(NamedTuple):
         rank_ratio: ``σ_min / σ_max`` of ``J`` (0 with more rows than coordinates; NaN where
             not computed, see ``singular_values`` of :func:`stability_core`).
         smallest_eigenvalue: Smallest eigenvalue of ``Zᵀ S Z`` (``inf`` without free motion).
+        stiffness_floor: The eigenvalue at or below which ``Zᵀ S Z`` counts as singular,
+            :data:`ZERO_STIFFNESS_RTOL` ``· max|S|`` (``(B,)``, the unit of ``S``).
         weakest_normal: Smallest contact normal force [N] (``inf`` without contacts).
         friction_cost: ``f`` of eq. 21 (``inf`` where a normal force is not positive).
         limit_clearance: Least distance to a limit of the coordinates not held [m or rad]
@@ -137,6 +145,13 @@ class StabilityCore(NamedTuple):
     null_basis: list[FloatArray]
     reduced: list[FloatArray]
     singular_values: list[FloatArray]
+    stiffness_floor: FloatArray
+
+    @property
+    def positive_stiffness(self) -> NDArray[np.bool_]:
+        """Whether ``Zᵀ S Z`` is positive definite: its smallest eigenvalue above
+        :attr:`stiffness_floor` (``(B,)``)."""
+        return np.asarray(self.smallest_eigenvalue > self.stiffness_floor)
 
 
 def active_rows(eq: Equilibrium, jacobian: FloatArray) -> FloatArray:
@@ -205,6 +220,7 @@ def stability_core(
     independent = np.zeros(n, dtype=bool)
     ratio = np.zeros(n)
     smallest = np.full(n, np.inf)
+    floor = np.zeros(n)
     bases: list[FloatArray] = [np.zeros((0, 0))] * n
     reduced: list[FloatArray] = [np.zeros((0, 0))] * n
     singular: list[FloatArray] = [np.zeros(0)] * n
@@ -222,6 +238,7 @@ def stability_core(
         g = first.problem.grasp
         J = np.array([J_all[i] for i in members])
         S = np.array([data[i].pseudo_stiffness for i in members])
+        floor[idx] = ZERO_STIFFNESS_RTOL * np.abs(S).max(axis=(-2, -1), initial=0.0)
         m, nv = J.shape[1:]
         certified = np.zeros(len(members), dtype=bool)
         if not singular_values:
@@ -299,6 +316,7 @@ def stability_core(
         bases,
         reduced,
         singular,
+        floor,
     )
 
 
@@ -385,13 +403,20 @@ def analyse_stability(
     )
     Z, reduced = core.null_basis[0], core.reduced[0]
     smallest = float(core.smallest_eigenvalue[0])
+    zero = 0.0 < smallest <= float(core.stiffness_floor[0])
     conditions.append(
         Condition(
             ConditionName.POSITIVE_REDUCED_STIFFNESS.value,
-            bool(smallest > 0.0),
+            bool(core.positive_stiffness[0]),
             smallest,
             "N·m/rad (mixed: smallest eigenvalue of ZᵀSZ)",
-            f"{Z.shape[1]} free motion(s) with the constraints held",
+            f"{Z.shape[1]} free motion(s) with the constraints held"
+            + (
+                f"; the smallest is zero to rounding (at most {ZERO_STIFFNESS_RTOL:g} of "
+                "max|S|): a motion nothing resists"
+                if zero
+                else ""
+            ),
         )
     )
 
