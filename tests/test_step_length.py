@@ -172,3 +172,65 @@ def test_a_cut_step_corrects_only_its_curvature(pinch, monkeypatch) -> None:  # 
     residual = ev.residual(ev.state(q_new), rows)
     assert np.abs(rest).max() > 4e-4
     assert np.abs(residual - rest).max() < 1e-7
+
+
+@pytest.mark.parametrize("refused", [(True, True), (True, False)])
+def test_the_line_search_hands_on_the_kinematics_of_the_points_it_took(
+    pinch, monkeypatch, refused
+) -> None:  # type: ignore[no-untyped-def]
+    """A batch of two rows whose first trials are refused (both, or the first alone) and taken
+    at their corrected trials: the kinematics the line search returns (the next iterate's) are
+    at the points taken, and its residual and energy are theirs. Where one round took every row
+    (both refused first), that round's state is handed on as it is, with no evaluation again;
+    where the rows were taken in different rounds, the state is evaluated at the points
+    taken."""
+    from underact.equilibrium.qp import sqp_steps
+
+    grasp, root = pinch
+    problem = build_equilibrium(grasp, root.problem.alpha + np.array([0.0005, 0.0]), guess=root.q)
+    ev = sqp._Rows(problem, np.array([problem.alpha] * 2), single=False)
+    q, rows = np.array([problem.guess] * 2), np.arange(2)
+    state = ev.state(q)
+    c, jac = ev.constraints(state, rows)
+    grad = ev.gradient(state)
+    y = sqp._least_squares_multipliers(jac, grad)
+    box = np.full((2, grasp.nv), 1e3)  # the root is far from its limits
+    steps = sqp_steps(
+        ev.hessian(state, y, rows), grad, jac, c, -box, box, problem.settings, symmetric=True
+    )
+    d = steps.d
+    rho = 2.0 * np.abs(steps.y).max(axis=-1)
+    phi0 = ev.energy(q, state) + rho * np.abs(c).sum(axis=-1)
+    slope = (grad * d).sum(axis=-1) - rho * np.abs(c).sum(axis=-1)
+    calls = [0]
+    armijo = sqp._armijo
+
+    def first_refused(*args):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        ok = armijo(*args)
+        return ok & ~np.array(refused) if calls[0] == 1 else ok
+
+    evaluated: list[object] = []
+    evaluate = sqp._Rows.state
+
+    def counted(self, q_rows):  # type: ignore[no-untyped-def]
+        evaluated.append(evaluate(self, q_rows))
+        return evaluated[-1]
+
+    monkeypatch.setattr(sqp, "_armijo", first_refused)
+    monkeypatch.setattr(sqp._Rows, "state", counted)
+    limit = sqp._StepLimit(2, grasp.nv, problem.settings.max_step)
+    accepted, q_new, _, trial, c_new, energy_new = sqp._line_search(
+        ev, q, rows, d, rho, phi0, slope, c, jac, limit
+    )
+    assert accepted.all() and calls[0] == 2  # the corrected trials taken
+    # the first round's trial and the corrected trials'; the latter handed on where they
+    # hold both rows, else a state at the points taken
+    assert len(evaluated) == (2 if all(refused) else 3)
+    assert trial is evaluated[-1]
+    np.testing.assert_array_equal(trial.q, q_new)
+    fresh = evaluate(ev, q_new)
+    np.testing.assert_array_equal(ev.residual(trial, rows), ev.residual(fresh, rows))
+    np.testing.assert_array_equal(c_new, ev.residual(fresh, rows))
+    np.testing.assert_array_equal(energy_new, ev.energy(q_new, fresh))
+    np.testing.assert_array_equal(ev.jacobian(trial, rows), ev.jacobian(fresh, rows))

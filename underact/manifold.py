@@ -435,7 +435,8 @@ def _predict(
     lo, hi = grasp.limits()
     zero = grasp.initial_guess_zero()
     x0 = grasp.difference(zero, start)
-    x1 = grasp.difference(zero, grasp.integrate(start, move))
+    predicted = grasp.integrate(start, move)
+    x = x1 = grasp.difference(zero, predicted)
     # the fraction of the move to the first limit reached (1 where none is crossed)
     out_lo, out_hi = x1 < lo, x1 > hi
     crossing = out_lo | out_hi
@@ -444,8 +445,8 @@ def _predict(
         span = np.where(crossing, x1 - x0, 1.0)
         room = np.where(crossing, np.clip(reach / span, 0.0, 1.0), 1.0)
         move = move * np.where(crossing.any(axis=-1), room.min(axis=-1) * _CUT, 1.0)[:, None]
-    predicted = grasp.integrate(start, move)
-    x = grasp.difference(zero, predicted)
+        predicted = grasp.integrate(start, move)
+        x = grasp.difference(zero, predicted)
     use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
     return np.asarray(np.where(use[:, None], predicted, start))
 

@@ -177,9 +177,15 @@ def judge_batch(
                 for k, dy in zip(members, rates[1], strict=True):
                     # the body rows follow the contacts' and the tendons' ([Ω; A; bodies; E])
                     force_rates[k] = -dy[m_c + n_t : m_c + n_t + len(eqs[k].problem.bodies)]
-        q_pin = g.to_pinocchio(np.array([eq.q for eq in eqs]))
+        # the fingers' clearance from the hand's collision geometry, where the grasp has no
+        # body contacts (with them, the equilibrium's own clearance of every body pair)
+        q_pin = (
+            g.to_pinocchio(np.array([eq.q for eq in eqs]))
+            if any(eq.problem.grasp.bodies is None for eq in eqs)
+            else None
+        )
         for k, (i, eq) in enumerate(zip(solved, eqs, strict=True)):
-            if eq.problem.grasp.bodies is not None:
+            if q_pin is None or eq.problem.grasp.bodies is not None:
                 gap: tuple[float, str] | None = (eq.clearance, "")
             else:
                 gap = eq.problem.grasp.hand.finger_clearance(q_pin[k])

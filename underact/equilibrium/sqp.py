@@ -592,6 +592,11 @@ def _line_search(
     c_new[accepted] = c_try[accepted]
     energy_new[accepted] = energy[accepted]
     pending = np.flatnonzero(~accepted)
+    # the rounds that accept rows: whether each accepted every row it tried, and its trial
+    # state (the first round's, which did not, is not kept); the only round that accepts any
+    # row, if it accepted every row it tried, has the next iterate's kinematics already (with
+    # what the residual left in its memo: no evaluation again)
+    taken: list[tuple[bool, Any]] = [(False, None)] if done.any() else []
     # the refused trials again with their second-order correction (the Maratos effect: a
     # step along curved constraints leaves a violation O(|d|²) that ρ|c| weighs more than the
     # energy it gains, so that backtracking would cut every step of the fast local phase)
@@ -616,6 +621,8 @@ def _line_search(
         energy_new[tried[accepted]] = energy[accepted]
         done[tried[accepted]] = True
         corrected[tried[accepted]] = True
+        if accepted.any():
+            taken.append((bool(accepted.all()), trial))
         pending = np.flatnonzero(~done)
     t[pending] *= 0.5
     pending = pending[t[pending] >= s.min_step_fraction]
@@ -638,10 +645,14 @@ def _line_search(
         c_new[pending[accepted]] = c_try[accepted]
         energy_new[pending[accepted]] = energy[accepted]
         done[pending[accepted]] = True
+        if accepted.any():
+            taken.append((bool(accepted.all()), trial))
         pending = pending[~accepted]
         t[pending] *= 0.5
         pending = pending[t[pending] >= s.min_step_fraction]
-    if done.any():  # accepted in different rounds
+    if len(taken) == 1 and taken[0][0]:  # one round tried exactly the rows accepted, in order
+        trial = taken[0][1]
+    elif done.any():  # accepted in different rounds
         trial = ev.state(q_new[done])
     limit.record(rows, d, np.where(done, t, 0.0), first, corrected)
     return done, q_new, t, trial, c_new, energy_new
@@ -744,6 +755,9 @@ def _results(
     zero = g.initial_guess_zero()
     out: list[Equilibrium | None] = [None] * len(problems)
     none = ActiveLimits.none(labels)
+    n_iterations, is_infeasible = iterations.tolist(), infeasible.tolist()
+    # a padded row's own rows (its gap rows, its tangent rows), by its numbers of them
+    owns: dict[tuple[int, int], NDArray[np.int64]] = {}
     for f in finals:
         q, y, z = f["q"], f["y"], f["z"]  # fresh arrays (fancy-indexed): rows are not shared
         stat = f["grad"] + (np.swapaxes(f["jac"], -1, -2) @ y[..., None])[..., 0] + z
@@ -757,19 +771,22 @@ def _results(
         any_limit: list[bool] = np.any(at_lo | at_hi, axis=-1).tolist()
         lam_all, mu_all, nu_all = y[:, :m_c], y[:, m_c:m_ct], y[:, m_ct:]
         lag, jac, forces = f["lag"], f["jac"], f["forces"]
+        states = f["states"]
         for k, i in enumerate(f["rows"].tolist()):
+            problem = problems[i]
             lam, mu, q_k = lam_all[k], mu_all[k], q[k]
             jac_k, nu_k = jac[k], nu_all[k]
             if slots is not None:  # the row's own body rows: its gap rows, its tangent rows
-                n_gap = len(problems[i].bodies)
-                own = np.concatenate(
-                    [
-                        np.arange(m_ct + n_gap),
-                        m_ct + slots[0] + np.arange(problems[i].n_body_rows - n_gap),
-                    ]
-                )
+                counts = (len(problem.bodies), problem.n_body_rows)
+                own = owns.get(counts)
+                if own is None:
+                    own = owns[counts] = np.concatenate(
+                        [
+                            np.arange(m_ct + counts[0]),
+                            m_ct + slots[0] + np.arange(counts[1] - counts[0]),
+                        ]
+                    )
                 jac_k, nu_k = jac_k[own], y[k, own[m_ct:]]
-            st = f["states"][k] if f["states"] is not None else None
             out[i] = Equilibrium(
                 q=q_k,
                 lam=lam,
@@ -781,14 +798,14 @@ def _results(
                 converged=status[i] is Status.CONVERGED,
                 status=status[i],
                 reason=reason[i],
-                iterations=int(iterations[i]),
+                iterations=n_iterations[i],
                 stationarity=stationarity[k],
                 constraint_violation=violation[k],
                 energy=energy[k],
-                problem=problems[i],
-                infeasible=bool(infeasible[i]),
-                kkt=KKTData(lag[k], jac_k, tuple(a[k] for a in forces), q_k, lam, mu),
-                state=st,
+                problem=problem,
+                infeasible=is_infeasible[i],
+                kkt=KKTData(lag[k], jac_k, tuple([a[k] for a in forces]), q_k, lam, mu),
+                state=states[k] if states is not None else None,
                 body_multipliers=nu_k,
             )
     assert all(r is not None for r in out)
