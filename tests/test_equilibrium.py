@@ -188,3 +188,25 @@ def test_tripod_initial_grasp_converges() -> None:
     eq = initial_grasp(grasp).equilibrium
     assert eq.converged, eq.reason
     assert np.all(eq.mu > 0)
+
+
+@pytest.mark.parametrize("make", [planar_grasp, spatial_grasp])
+def test_limit_offsets_are_the_difference_where_there_are_limits(make) -> None:  # type: ignore[no-untyped-def]
+    """``limit_offsets`` is ``q ⊖ q₀`` bit for bit on every coordinate with a limit (joints,
+    pads), and 0 on the free object's (a spatial object's pose moved and turned too)."""
+    from underact.equilibrium.problem import limit_offsets
+
+    grasp = make()
+    rng = np.random.default_rng(3)
+    q = np.array([grasp.initial_guess_zero()] * 4)
+    q = grasp.integrate(q, rng.uniform(-0.3, 0.3, size=(4, grasp.nv)))
+    lo, hi = grasp.limits()
+    limited = np.isfinite(lo) | np.isfinite(hi)
+    assert limited.any() and not limited[grasp.object_v].any()
+    exact = grasp.difference(grasp.initial_guess_zero(), q)
+    offsets = limit_offsets(grasp, q)
+    assert offsets.shape == exact.shape
+    np.testing.assert_array_equal(offsets[:, limited], exact[:, limited])
+    np.testing.assert_array_equal(offsets[:, grasp.object_v], 0.0)
+    assert np.abs(exact[:, grasp.object_v]).min() > 0.0  # (the object did move)
+    np.testing.assert_array_equal(limit_offsets(grasp, q[0]), offsets[0])

@@ -38,6 +38,7 @@ from underact.equilibrium import (
     solve_equilibria,
     solve_equilibrium,
 )
+from underact.equilibrium.problem import limit_offsets
 from underact.errors import InvalidArgumentError
 from underact.files import atomic_write_text
 from underact.grasp import Grasp
@@ -433,10 +434,9 @@ def _predict(
         if given is not None and has_tangent[k]:
             move[k] = given
     lo, hi = grasp.limits()
-    zero = grasp.initial_guess_zero()
-    x0 = grasp.difference(zero, start)
+    x0 = limit_offsets(grasp, start)
     predicted = grasp.integrate(start, move)
-    x = x1 = grasp.difference(zero, predicted)
+    x = x1 = limit_offsets(grasp, predicted)
     # the fraction of the move to the first limit reached (1 where none is crossed)
     out_lo, out_hi = x1 < lo, x1 > hi
     crossing = out_lo | out_hi
@@ -446,7 +446,7 @@ def _predict(
         room = np.where(crossing, np.clip(reach / span, 0.0, 1.0), 1.0)
         move = move * np.where(crossing.any(axis=-1), room.min(axis=-1) * _CUT, 1.0)[:, None]
         predicted = grasp.integrate(start, move)
-        x = grasp.difference(zero, predicted)
+        x = limit_offsets(grasp, predicted)
     use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
     return np.asarray(np.where(use[:, None], predicted, start))
 

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from underact.equilibrium import Equilibrium
 from underact.equilibrium.kkt import certify_full_rank
+from underact.equilibrium.problem import limit_offsets
 from underact.kinematics import KinematicState
 from underact.plugins.contacts.base import ContactForce
 
@@ -279,7 +280,7 @@ def stability_core(
                 friction[i] = max(friction[i], body_friction_cost(equilibria[i]))
         # limit clearance of the coordinates not held
         lo, hi = g.limits()
-        x = g.difference(g.initial_guess_zero(), np.array([equilibria[i].q for i in members]))
+        x = limit_offsets(g, np.array([equilibria[i].q for i in members]))
         gap = np.minimum(x - lo, hi - x)
         gap[:, list(first.problem.fixed)] = np.inf
         gap = np.where(np.isfinite(gap), gap, np.inf)

@@ -405,6 +405,23 @@ class EquilibriumProblem:
         return self.grasp.n_contact_rows if self.use_contacts else self.grasp.n_closure_rows
 
 
+def limit_offsets(grasp: Grasp, q: FloatArray) -> FloatArray:
+    """``q ⊖ q₀`` (``q₀`` the zero configuration, :meth:`~underact.grasp.Grasp.initial_guess_zero`)
+    where the tangent coordinates have limits, the offsets :meth:`~underact.grasp.Grasp.limits`
+    bounds: the coordinates before the object's (joints, pads), ``q − q₀`` there, the same
+    numbers as ``grasp.difference(q₀, q)``; 0 on the object's, which is free (a test against
+    its infinite limits reads none of them), so that a spatial object's pose needs no Lie-group
+    difference row by row. Broadcasts over the rows of a batch ``(B, nq)``."""
+    q = np.asarray(q)
+    n = grasp.object_q.start
+    lo, hi = grasp.limits()
+    if np.isfinite(lo[n:]).any() or np.isfinite(hi[n:]).any():  # (an object with limits)
+        return grasp.difference(grasp.initial_guess_zero(), q)
+    out = np.zeros((*q.shape[:-1], grasp.nv))
+    out[..., :n] = q[..., :n] - grasp.initial_guess_zero()[:n]
+    return out
+
+
 def build_equilibrium(
     grasp: Grasp,
     alpha: Sequence[float] | FloatArray,
@@ -457,4 +474,4 @@ def build_equilibrium(
     )
 
 
-__all__ = ["EquilibriumProblem", "SolverSettings", "build_equilibrium"]
+__all__ = ["EquilibriumProblem", "SolverSettings", "build_equilibrium", "limit_offsets"]

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from underact.bodies import BodyAnchor
 from underact.equilibrium.kkt import certify_full_rank, matrix_rank
-from underact.equilibrium.problem import EquilibriumProblem
+from underact.equilibrium.problem import EquilibriumProblem, limit_offsets
 from underact.equilibrium.qp import dummy_columns, pad_with_dummies, sqp_steps
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
 
@@ -268,7 +268,6 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     lo_all, hi_all = g.limits()
     lo_free, hi_free = lo_all[free], hi_all[free]
     finite_lo, finite_hi = np.isfinite(lo_free), np.isfinite(hi_free)
-    zero = g.initial_guess_zero()
     alpha_all = np.array([p.alpha for p in problems])
     ev = _Rows(
         first, alpha_all, single, [p.bodies for p in problems], [p.anchors for p in problems]
@@ -355,13 +354,13 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
                 jac[idx][:, :, free],
                 grad[idx][:, free],
             )
-            x = g.difference(zero, q[idx])[:, free]
+            x = limit_offsets(g, q[idx])[:, free]
         elif every:
             lag_f, jac_f, grad_f = lag, jac, grad
-            x = g.difference(zero, q)
+            x = limit_offsets(g, q)
         else:
             lag_f, jac_f, grad_f = lag[idx], jac[idx], grad[idx]
-            x = g.difference(zero, q[idx])
+            x = limit_offsets(g, q[idx])
         lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
         hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
         c_f = c if every else c[idx]
@@ -679,8 +678,7 @@ def _second_order_correction(
         return None
     g = ev.grasp
     lo, hi = g.limits()
-    zero = g.initial_guess_zero()
-    x_end = g.difference(zero, g.integrate(q, step))
+    x_end = limit_offsets(g, g.integrate(q, step))
     # coordinates the step leaves on a limit stay there, held coordinates do not move
     movable = ~(
         (np.isfinite(lo) & (x_end <= lo + 1e-12)) | (np.isfinite(hi) & (x_end >= hi - 1e-12))
@@ -703,7 +701,7 @@ def _second_order_correction(
     # a J_F without full row rank (rows dependent once coordinates are held) gives no correction
     ok &= np.linalg.cond(gram) < 1e12
     q_soc = g.integrate(q, step + correction)
-    x = g.difference(zero, q_soc)
+    x = limit_offsets(g, q_soc)
     ok &= np.all((x >= lo - 1e-12) | ~np.isfinite(lo), axis=-1)
     ok &= np.all((x <= hi + 1e-12) | ~np.isfinite(hi), axis=-1)
     at = np.flatnonzero(ok)
@@ -752,7 +750,6 @@ def _results(
     for i in held:
         lo[i], hi[i] = -np.inf, np.inf
     labels = tuple(g.labels)
-    zero = g.initial_guess_zero()
     out: list[Equilibrium | None] = [None] * len(problems)
     none = ActiveLimits.none(labels)
     n_iterations, is_infeasible = iterations.tolist(), infeasible.tolist()
@@ -765,7 +762,7 @@ def _results(
         stationarity = np.abs(stat).max(axis=-1, initial=0.0).tolist()
         violation = np.abs(f["c"]).max(axis=-1, initial=0.0).tolist()
         energy = f["energy"].tolist()
-        x = g.difference(zero, q)
+        x = limit_offsets(g, q)
         at_lo = np.isfinite(lo) & (x <= lo + 1e-9)
         at_hi = np.isfinite(hi) & (x >= hi - 1e-9) & ~at_lo
         any_limit: list[bool] = np.any(at_lo | at_hi, axis=-1).tolist()
