@@ -658,8 +658,8 @@ def map_manifold(
         nodes = judge_batch(solved, max_friction=max_friction)
         previous = {c: (q, t, held_at[k][0]) for c, k, q, t in frontier if t is not None}
         frontier = []
-        for nb, k, node in zip(cells, parents, nodes, strict=True):
-            index = table.add(nb, k, node)
+        first_index = table.add_level(cells, parents, nodes)
+        for index, (nb, node) in enumerate(zip(cells, nodes, strict=True), start=first_index):
             if node.reason == "":
                 frontier.append((nb, index, node.equilibrium.q, node.dq_dalpha))
                 held_at[index] = (
@@ -730,24 +730,38 @@ class _NodeTable:
         return self.size
 
     def add(self, cell: tuple[int, ...], parent: int, node: NodeResult) -> int:
-        if self.size == len(self._ints):
+        """Store one node; returns its index."""
+        return self.add_level([cell], [parent], [node])
+
+    def add_level(
+        self, cells: Sequence[tuple[int, ...]], parents: Sequence[int], nodes: Sequence[NodeResult]
+    ) -> int:
+        """Store the nodes of a level (``cells[j]``, its parent's index, its result) as rows
+        ``k, k + 1, …``; returns ``k``."""
+        k, n = self.size, len(nodes)
+        while k + n > len(self._ints):
             self._ints = np.concatenate([self._ints, np.zeros_like(self._ints)])
             self._floats = np.concatenate([self._floats, np.zeros_like(self._floats)])
-        eq, g, k = node.equilibrium, self.grasp, self.size
-        self._ints[k, :-1] = cell
-        self._ints[k, -1] = parent
-        row = self._floats[k]
+        if not n:
+            return k
+        g = self.grasp
+        self._ints[k : k + n, :-1] = cells
+        self._ints[k : k + n, -1] = parents
+        rows = self._floats[k : k + n]
         nq, m_c = g.nq, g.n_contact_rows
-        if eq.converged:
-            row[:nq] = eq.q
-            row[nq : nq + m_c] = eq.lam
-            row[nq + m_c : -4] = eq.mu
-        else:
-            row[:-4] = np.nan
-        row[-4:] = (node.friction, node.margin, node.min_normal, node.clearance)
-        self.reason.append(node.reason)
-        self.held.append(node.body_contacts)
-        self.size += 1
+        converged = [j for j, node in enumerate(nodes) if node.equilibrium.converged]
+        rows[:, :-4] = np.nan  # (the nodes not converged keep no numbers)
+        if converged:
+            eqs = [nodes[j].equilibrium for j in converged]
+            rows[converged, :nq] = [eq.q for eq in eqs]
+            rows[converged, nq : nq + m_c] = [eq.lam for eq in eqs]
+            rows[converged, nq + m_c : -4] = [eq.mu for eq in eqs]
+        rows[:, -4:] = [
+            (node.friction, node.margin, node.min_normal, node.clearance) for node in nodes
+        ]
+        self.reason.extend(node.reason for node in nodes)
+        self.held.extend(node.body_contacts for node in nodes)
+        self.size += n
         return k
 
     def to_map(self, meta: dict[str, Any], alpha0: FloatArray, step: float) -> ReachableMap:

@@ -118,14 +118,14 @@ def kkt_rates(
 
 def _collided(equilibria: Sequence[Equilibrium]) -> NDArray[np.bool_]:
     """Which equilibria interpenetrate or hold a body contact that pulls (see the module)."""
-    return np.array(
-        [
-            bool(eq.clearance < -PENETRATION_TOL)
-            or bool(eq.body_forces.size and eq.body_forces.min() < -BODY_DROP_FORCE)
-            for eq in equilibria
-        ],
-        dtype=bool,
-    )
+    out = np.zeros(len(equilibria), dtype=bool)
+    for k, eq in enumerate(equilibria):
+        if eq.clearance < -PENETRATION_TOL:
+            out[k] = True
+        elif eq.problem.bodies:
+            forces = eq.body_forces
+            out[k] = bool(forces.size and forces.min() < -BODY_DROP_FORCE)
+    return out
 
 
 def judge(eq: Equilibrium, *, max_friction: float | None = None) -> NodeResult:

@@ -11,7 +11,6 @@ a batch of one; :func:`solve_equilibria` on many problems of one grasp at once.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from functools import partial
 from typing import Any
 
@@ -21,7 +20,7 @@ from numpy.typing import NDArray
 from underact.bodies import BodyAnchor
 from underact.equilibrium.kkt import certify_full_rank, matrix_rank
 from underact.equilibrium.problem import EquilibriumProblem, limit_offsets
-from underact.equilibrium.qp import dummy_columns, pad_with_dummies, sqp_steps
+from underact.equilibrium.qp import Steps, dummy_columns, pad_with_dummies, sqp_steps
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
 
 FloatArray = NDArray[np.float64]
@@ -81,6 +80,7 @@ class _Rows:
         bodies = problem.grasp.bodies
         every = {k for h in held or [problem.bodies] for k in h} | set(problem.bodies)
         self.frames = bodies.frames_held(sorted(every)) if bodies is not None and every else []
+        self._held_for: tuple[bytes, tuple[list[Any], ...]] | None = None  # the last rows'
 
     def _held_args(self, rows: NDArray[np.int64]) -> tuple[list[Any], ...]:
         """The body pairs and the anchors each of ``rows`` holds, as the last arguments of the
@@ -88,12 +88,17 @@ class _Rows:
         own."""
         if self.held is None and self.anchors is None:
             return ()
+        key = rows.tobytes()  # (the rows of an iteration: its residual, Jacobian, Hessian)
+        if self._held_for is not None and self._held_for[0] == key:
+            return self._held_for[1]
         index = rows.tolist()
         own = (self.problem.bodies, self.problem.anchors)
-        return tuple(
+        args = tuple(
             [mine] * len(index) if each is None else [each[r] for r in index]
             for each, mine in zip((self.held, self.anchors), own, strict=True)
         )
+        self._held_for = (key, args)
+        return args
 
     def state(self, q: FloatArray) -> Any:
         frames = self.frames
@@ -371,7 +376,15 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             steps = sqp_steps(*padded, s, symmetric=True)
             y_pad = steps.y.copy()
             y_pad[:, n_rows - padding.shape[1] :][padding] = 0.0  # (rounding: ~1e-17 there)
-            steps = replace(steps, d=steps.d[:, :n_f], z=steps.z[:, :n_f], y=y_pad)
+            steps = Steps(
+                steps.d[:, :n_f],
+                y_pad,
+                steps.z[:, :n_f],
+                steps.tau,
+                steps.solved,
+                steps.failure,
+                steps.infeasible,
+            )
         else:
             steps = sqp_steps(lag_f, grad_f, jac_f, c_f, lo, hi, s, symmetric=True)
         for k, text in steps.failure.items():
