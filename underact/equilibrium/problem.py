@@ -406,12 +406,13 @@ class EquilibriumProblem:
 
 
 def limit_offsets(grasp: Grasp, q: FloatArray) -> FloatArray:
-    """``q ⊖ q₀`` (``q₀`` the zero configuration, :meth:`~underact.grasp.Grasp.initial_guess_zero`)
-    where the tangent coordinates have limits, the offsets :meth:`~underact.grasp.Grasp.limits`
-    bounds: the coordinates before the object's (joints, pads), ``q − q₀`` there, the same
-    numbers as ``grasp.difference(q₀, q)``; 0 on the object's, which is free (a test against
-    its infinite limits reads none of them), so that a spatial object's pose needs no Lie-group
-    difference row by row. Broadcasts over the rows of a batch ``(B, nq)``."""
+    """The offsets ``q ⊖ q₀`` from the zero configuration
+    (:meth:`~underact.grasp.Grasp.initial_guess_zero`) that
+    :meth:`~underact.grasp.Grasp.limits` bounds, for tests against the limits: ``q − q₀`` on
+    the coordinates before the object's (joints, pads), the same numbers as
+    ``grasp.difference(q₀, q)`` there, and 0 on the object's, which is free (its limits are
+    infinite: such a test reads none of its entries). A spatial object's pose thus needs no
+    Lie-group difference row by row. Broadcasts over the rows of a batch ``(B, nq)``."""
     q = np.asarray(q)
     n = grasp.object_q.start
     lo, hi = grasp.limits()
