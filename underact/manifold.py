@@ -38,6 +38,7 @@ from underact.equilibrium import (
     solve_equilibria,
     solve_equilibrium,
 )
+from underact.equilibrium.problem import limit_offsets
 from underact.errors import InvalidArgumentError
 from underact.files import atomic_write_text
 from underact.grasp import Grasp
@@ -443,9 +444,9 @@ def _predict(
         if given is not None and has_tangent[k]:
             move[k] = given
     lo, hi = grasp.limits()
-    zero = grasp.initial_guess_zero()
-    x0 = grasp.difference(zero, start)
-    x1 = grasp.difference(zero, grasp.integrate(start, move))
+    x0 = limit_offsets(grasp, start)
+    predicted = grasp.integrate(start, move)
+    x = x1 = limit_offsets(grasp, predicted)
     # the fraction of the move to the first limit reached (1 where none is crossed)
     out_lo, out_hi = x1 < lo, x1 > hi
     crossing = out_lo | out_hi
@@ -454,8 +455,8 @@ def _predict(
         span = np.where(crossing, x1 - x0, 1.0)
         room = np.where(crossing, np.clip(reach / span, 0.0, 1.0), 1.0)
         move = move * np.where(crossing.any(axis=-1), room.min(axis=-1) * _CUT, 1.0)[:, None]
-    predicted = grasp.integrate(start, move)
-    x = grasp.difference(zero, predicted)
+        predicted = grasp.integrate(start, move)
+        x = limit_offsets(grasp, predicted)
     use = has_tangent & np.all((x >= lo) & (x <= hi), axis=-1)
     return np.asarray(np.where(use[:, None], predicted, start))
 
@@ -667,8 +668,8 @@ def map_manifold(
         nodes = judge_batch(solved, max_friction=max_friction)
         previous = {c: (q, t, held_at[k][0]) for c, k, q, t in frontier if t is not None}
         frontier = []
-        for nb, k, node in zip(cells, parents, nodes, strict=True):
-            index = table.add(nb, k, node)
+        first_index = table.add_level(cells, parents, nodes)
+        for index, (nb, node) in enumerate(zip(cells, nodes, strict=True), start=first_index):
             if node.reason == "":
                 frontier.append((nb, index, node.equilibrium.q, node.dq_dalpha))
                 held_at[index] = (
@@ -739,24 +740,38 @@ class _NodeTable:
         return self.size
 
     def add(self, cell: tuple[int, ...], parent: int, node: NodeResult) -> int:
-        if self.size == len(self._ints):
+        """Store one node; returns its index."""
+        return self.add_level([cell], [parent], [node])
+
+    def add_level(
+        self, cells: Sequence[tuple[int, ...]], parents: Sequence[int], nodes: Sequence[NodeResult]
+    ) -> int:
+        """Store the nodes of a level (``cells[j]``, its parent's index, its result) as rows
+        ``k, k + 1, …``; returns ``k``."""
+        k, n = self.size, len(nodes)
+        while k + n > len(self._ints):
             self._ints = np.concatenate([self._ints, np.zeros_like(self._ints)])
             self._floats = np.concatenate([self._floats, np.zeros_like(self._floats)])
-        eq, g, k = node.equilibrium, self.grasp, self.size
-        self._ints[k, :-1] = cell
-        self._ints[k, -1] = parent
-        row = self._floats[k]
+        if not n:
+            return k
+        g = self.grasp
+        self._ints[k : k + n, :-1] = cells
+        self._ints[k : k + n, -1] = parents
+        rows = self._floats[k : k + n]
         nq, m_c = g.nq, g.n_contact_rows
-        if eq.converged:
-            row[:nq] = eq.q
-            row[nq : nq + m_c] = eq.lam
-            row[nq + m_c : -4] = eq.mu
-        else:
-            row[:-4] = np.nan
-        row[-4:] = (node.friction, node.margin, node.min_normal, node.clearance)
-        self.reason.append(node.reason)
-        self.held.append(node.body_contacts)
-        self.size += 1
+        converged = [j for j, node in enumerate(nodes) if node.equilibrium.converged]
+        rows[:, :-4] = np.nan  # (the nodes not converged keep no numbers)
+        if converged:
+            eqs = [nodes[j].equilibrium for j in converged]
+            rows[converged, :nq] = [eq.q for eq in eqs]
+            rows[converged, nq : nq + m_c] = [eq.lam for eq in eqs]
+            rows[converged, nq + m_c : -4] = [eq.mu for eq in eqs]
+        rows[:, -4:] = [
+            (node.friction, node.margin, node.min_normal, node.clearance) for node in nodes
+        ]
+        self.reason.extend(node.reason for node in nodes)
+        self.held.extend(node.body_contacts for node in nodes)
+        self.size += n
         return k
 
     def to_map(self, meta: dict[str, Any], alpha0: FloatArray, step: float) -> ReachableMap:

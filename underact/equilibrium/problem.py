@@ -405,6 +405,24 @@ class EquilibriumProblem:
         return self.grasp.n_contact_rows if self.use_contacts else self.grasp.n_closure_rows
 
 
+def limit_offsets(grasp: Grasp, q: FloatArray) -> FloatArray:
+    """The offsets ``q ⊖ q₀`` from the zero configuration
+    (:meth:`~underact.grasp.Grasp.initial_guess_zero`) that
+    :meth:`~underact.grasp.Grasp.limits` bounds, for tests against the limits: ``q − q₀`` on
+    the coordinates before the object's (joints, pads), the same numbers as
+    ``grasp.difference(q₀, q)`` there, and 0 on the object's, which is free (its limits are
+    infinite: such a test reads none of its entries). A spatial object's pose thus needs no
+    Lie-group difference row by row. Broadcasts over the rows of a batch ``(B, nq)``."""
+    q = np.asarray(q)
+    n = grasp.object_q.start
+    lo, hi = grasp.limits()
+    if np.isfinite(lo[n:]).any() or np.isfinite(hi[n:]).any():  # (an object with limits)
+        return grasp.difference(grasp.initial_guess_zero(), q)
+    out = np.zeros((*q.shape[:-1], grasp.nv))
+    out[..., :n] = q[..., :n] - grasp.initial_guess_zero()[:n]
+    return out
+
+
 def build_equilibrium(
     grasp: Grasp,
     alpha: Sequence[float] | FloatArray,
@@ -457,4 +475,4 @@ def build_equilibrium(
     )
 
 
-__all__ = ["EquilibriumProblem", "SolverSettings", "build_equilibrium"]
+__all__ = ["EquilibriumProblem", "SolverSettings", "build_equilibrium", "limit_offsets"]

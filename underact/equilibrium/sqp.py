@@ -11,7 +11,6 @@ a batch of one; :func:`solve_equilibria` on many problems of one grasp at once.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from functools import partial
 from typing import Any
 
@@ -20,8 +19,8 @@ from numpy.typing import NDArray
 
 from underact.bodies import BodyAnchor
 from underact.equilibrium.kkt import certify_full_rank, matrix_rank
-from underact.equilibrium.problem import EquilibriumProblem
-from underact.equilibrium.qp import dummy_columns, pad_with_dummies, sqp_steps
+from underact.equilibrium.problem import EquilibriumProblem, limit_offsets
+from underact.equilibrium.qp import Steps, dummy_columns, pad_with_dummies, sqp_steps
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
 
 FloatArray = NDArray[np.float64]
@@ -81,6 +80,7 @@ class _Rows:
         bodies = problem.grasp.bodies
         every = {k for h in held or [problem.bodies] for k in h} | set(problem.bodies)
         self.frames = bodies.frames_held(sorted(every)) if bodies is not None and every else []
+        self._held_for: tuple[bytes, tuple[list[Any], ...]] | None = None  # the last rows'
 
     def _held_args(self, rows: NDArray[np.int64]) -> tuple[list[Any], ...]:
         """The body pairs and the anchors each of ``rows`` holds, as the last arguments of the
@@ -88,12 +88,17 @@ class _Rows:
         own."""
         if self.held is None and self.anchors is None:
             return ()
+        key = rows.tobytes()  # (the rows of an iteration: its residual, Jacobian, Hessian)
+        if self._held_for is not None and self._held_for[0] == key:
+            return self._held_for[1]
         index = rows.tolist()
         own = (self.problem.bodies, self.problem.anchors)
-        return tuple(
+        args = tuple(
             [mine] * len(index) if each is None else [each[r] for r in index]
             for each, mine in zip((self.held, self.anchors), own, strict=True)
         )
+        self._held_for = (key, args)
+        return args
 
     def state(self, q: FloatArray) -> Any:
         frames = self.frames
@@ -268,7 +273,6 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
     lo_all, hi_all = g.limits()
     lo_free, hi_free = lo_all[free], hi_all[free]
     finite_lo, finite_hi = np.isfinite(lo_free), np.isfinite(hi_free)
-    zero = g.initial_guess_zero()
     alpha_all = np.array([p.alpha for p in problems])
     ev = _Rows(
         first, alpha_all, single, [p.bodies for p in problems], [p.anchors for p in problems]
@@ -355,13 +359,13 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
                 jac[idx][:, :, free],
                 grad[idx][:, free],
             )
-            x = g.difference(zero, q[idx])[:, free]
+            x = limit_offsets(g, q[idx])[:, free]
         elif every:
             lag_f, jac_f, grad_f = lag, jac, grad
-            x = g.difference(zero, q)
+            x = limit_offsets(g, q)
         else:
             lag_f, jac_f, grad_f = lag[idx], jac[idx], grad[idx]
-            x = g.difference(zero, q[idx])
+            x = limit_offsets(g, q[idx])
         lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
         hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
         c_f = c if every else c[idx]
@@ -372,7 +376,15 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
             steps = sqp_steps(*padded, s, symmetric=True)
             y_pad = steps.y.copy()
             y_pad[:, n_rows - padding.shape[1] :][padding] = 0.0  # (rounding: ~1e-17 there)
-            steps = replace(steps, d=steps.d[:, :n_f], z=steps.z[:, :n_f], y=y_pad)
+            steps = Steps(
+                steps.d[:, :n_f],
+                y_pad,
+                steps.z[:, :n_f],
+                steps.tau,
+                steps.solved,
+                steps.failure,
+                steps.infeasible,
+            )
         else:
             steps = sqp_steps(lag_f, grad_f, jac_f, c_f, lo, hi, s, symmetric=True)
         for k, text in steps.failure.items():
@@ -592,6 +604,11 @@ def _line_search(
     c_new[accepted] = c_try[accepted]
     energy_new[accepted] = energy[accepted]
     pending = np.flatnonzero(~accepted)
+    # the rounds that accept rows: whether each accepted every row it tried, and its trial
+    # state (the first round's, which did not, is not kept); the only round that accepts any
+    # row, if it accepted every row it tried, has the next iterate's kinematics already (with
+    # what the residual left in its memo: no evaluation again)
+    taken: list[tuple[bool, Any]] = [(False, None)] if done.any() else []
     # the refused trials again with their second-order correction (the Maratos effect: a
     # step along curved constraints leaves a violation O(|d|²) that ρ|c| weighs more than the
     # energy it gains, so that backtracking would cut every step of the fast local phase)
@@ -616,6 +633,8 @@ def _line_search(
         energy_new[tried[accepted]] = energy[accepted]
         done[tried[accepted]] = True
         corrected[tried[accepted]] = True
+        if accepted.any():
+            taken.append((bool(accepted.all()), trial))
         pending = np.flatnonzero(~done)
     t[pending] *= 0.5
     pending = pending[t[pending] >= s.min_step_fraction]
@@ -638,10 +657,14 @@ def _line_search(
         c_new[pending[accepted]] = c_try[accepted]
         energy_new[pending[accepted]] = energy[accepted]
         done[pending[accepted]] = True
+        if accepted.any():
+            taken.append((bool(accepted.all()), trial))
         pending = pending[~accepted]
         t[pending] *= 0.5
         pending = pending[t[pending] >= s.min_step_fraction]
-    if done.any():  # accepted in different rounds
+    if len(taken) == 1 and taken[0][0]:  # one round tried exactly the rows accepted, in order
+        trial = taken[0][1]
+    elif done.any():  # accepted in different rounds
         trial = ev.state(q_new[done])
     limit.record(rows, d, np.where(done, t, 0.0), first, corrected)
     return done, q_new, t, trial, c_new, energy_new
@@ -668,8 +691,7 @@ def _second_order_correction(
         return None
     g = ev.grasp
     lo, hi = g.limits()
-    zero = g.initial_guess_zero()
-    x_end = g.difference(zero, g.integrate(q, step))
+    x_end = limit_offsets(g, g.integrate(q, step))
     # coordinates the step leaves on a limit stay there, held coordinates do not move
     movable = ~(
         (np.isfinite(lo) & (x_end <= lo + 1e-12)) | (np.isfinite(hi) & (x_end >= hi - 1e-12))
@@ -692,7 +714,7 @@ def _second_order_correction(
     # a J_F without full row rank (rows dependent once coordinates are held) gives no correction
     ok &= np.linalg.cond(gram) < 1e12
     q_soc = g.integrate(q, step + correction)
-    x = g.difference(zero, q_soc)
+    x = limit_offsets(g, q_soc)
     ok &= np.all((x >= lo - 1e-12) | ~np.isfinite(lo), axis=-1)
     ok &= np.all((x <= hi + 1e-12) | ~np.isfinite(hi), axis=-1)
     at = np.flatnonzero(ok)
@@ -741,9 +763,11 @@ def _results(
     for i in held:
         lo[i], hi[i] = -np.inf, np.inf
     labels = tuple(g.labels)
-    zero = g.initial_guess_zero()
     out: list[Equilibrium | None] = [None] * len(problems)
     none = ActiveLimits.none(labels)
+    n_iterations, is_infeasible = iterations.tolist(), infeasible.tolist()
+    # a padded row's own rows (its gap rows, its tangent rows), by its numbers of them
+    owns: dict[tuple[int, int], NDArray[np.int64]] = {}
     for f in finals:
         q, y, z = f["q"], f["y"], f["z"]  # fresh arrays (fancy-indexed): rows are not shared
         stat = f["grad"] + (np.swapaxes(f["jac"], -1, -2) @ y[..., None])[..., 0] + z
@@ -751,25 +775,28 @@ def _results(
         stationarity = np.abs(stat).max(axis=-1, initial=0.0).tolist()
         violation = np.abs(f["c"]).max(axis=-1, initial=0.0).tolist()
         energy = f["energy"].tolist()
-        x = g.difference(zero, q)
+        x = limit_offsets(g, q)
         at_lo = np.isfinite(lo) & (x <= lo + 1e-9)
         at_hi = np.isfinite(hi) & (x >= hi - 1e-9) & ~at_lo
         any_limit: list[bool] = np.any(at_lo | at_hi, axis=-1).tolist()
         lam_all, mu_all, nu_all = y[:, :m_c], y[:, m_c:m_ct], y[:, m_ct:]
         lag, jac, forces = f["lag"], f["jac"], f["forces"]
+        states = f["states"]
         for k, i in enumerate(f["rows"].tolist()):
+            problem = problems[i]
             lam, mu, q_k = lam_all[k], mu_all[k], q[k]
             jac_k, nu_k = jac[k], nu_all[k]
             if slots is not None:  # the row's own body rows: its gap rows, its tangent rows
-                n_gap = len(problems[i].bodies)
-                own = np.concatenate(
-                    [
-                        np.arange(m_ct + n_gap),
-                        m_ct + slots[0] + np.arange(problems[i].n_body_rows - n_gap),
-                    ]
-                )
+                counts = (len(problem.bodies), problem.n_body_rows)
+                own = owns.get(counts)
+                if own is None:
+                    own = owns[counts] = np.concatenate(
+                        [
+                            np.arange(m_ct + counts[0]),
+                            m_ct + slots[0] + np.arange(counts[1] - counts[0]),
+                        ]
+                    )
                 jac_k, nu_k = jac_k[own], y[k, own[m_ct:]]
-            st = f["states"][k] if f["states"] is not None else None
             out[i] = Equilibrium(
                 q=q_k,
                 lam=lam,
@@ -781,14 +808,14 @@ def _results(
                 converged=status[i] is Status.CONVERGED,
                 status=status[i],
                 reason=reason[i],
-                iterations=int(iterations[i]),
+                iterations=n_iterations[i],
                 stationarity=stationarity[k],
                 constraint_violation=violation[k],
                 energy=energy[k],
-                problem=problems[i],
-                infeasible=bool(infeasible[i]),
-                kkt=KKTData(lag[k], jac_k, tuple(a[k] for a in forces), q_k, lam, mu),
-                state=st,
+                problem=problem,
+                infeasible=is_infeasible[i],
+                kkt=KKTData(lag[k], jac_k, tuple([a[k] for a in forces]), q_k, lam, mu),
+                state=states[k] if states is not None else None,
                 body_multipliers=nu_k,
             )
     assert all(r is not None for r in out)
