@@ -186,6 +186,8 @@ class HandClosures:
     def residual(self, state: KinematicState) -> FloatArray:
         """``c(q)``, shape ``(..., rows)`` [rad or m for couplings, m for points, 1 for axes and
         a weld's rotation rows]."""
+        if not self.rows:  # a hand without couplings or loops (most): nothing to evaluate
+            return np.zeros((*state.shape, 0))
         theta = np.asarray(state.q)[..., : self._n_theta]  # θ leads q and δq alike
         parts = [theta @ self._coupling_rows[:, : self._n_theta].T - self._offsets]
         axes = list(self._axes)
@@ -207,6 +209,8 @@ class HandClosures:
     def jacobian(self, state: KinematicState) -> FloatArray:
         """``∂c/∂q``, shape ``(..., rows, nv)``."""
         shape = state.shape
+        if not self.rows:
+            return np.zeros((*shape, 0, self.nv))
         parts = [np.broadcast_to(self._coupling_rows, (*shape, *self._coupling_rows.shape))]
         axes = list(self._axes)
         for lp in self._loops:

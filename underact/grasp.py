@@ -427,7 +427,10 @@ class Grasp:
     def contact_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         """``Σ_i λ_i ∇²ω_i`` over every row of ``ω`` (contacts and closures)."""
         lam = np.asarray(lam, dtype=float)
-        out = self.closure_curvature(state, lam[..., self.closure_rows])
+        if self.closures.rows:
+            out = self.closure_curvature(state, lam[..., self.closure_rows])
+        else:  # no closure rows: their term is zero, and the sum starts at the first contact
+            out = np.zeros((*state.shape, self.nv, self.nv))
         for c, rows in zip(self.contacts, self.contact_rows, strict=True):
             out += c.curvature(state, lam[..., rows])
         return out
@@ -462,10 +465,13 @@ class Grasp:
         return np.stack([t.jacobian(state) for t in self.tendons], axis=-2)
 
     def tendon_curvature(self, state: KinematicState, mu: FloatArray) -> FloatArray:
-        """``Σ_j μ_j ∇²a_j``."""
+        """``Σ_j μ_j ∇²a_j`` (a :attr:`~underact.plugins.tendons.base.TendonRoute.linear`
+        route adds nothing and is left out)."""
         out = np.zeros((*state.shape, self.nv, self.nv))
         mu = np.asarray(mu, dtype=float)
         for j, t in enumerate(self.tendons):
+            if t.linear:
+                continue
             m = mu[..., j]
             out += t.curvature(state, float(m) if m.ndim == 0 else m)
         return out

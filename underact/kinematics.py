@@ -198,19 +198,28 @@ class KinematicState:
         jac = np.empty((len(frames), n_batch, 6, nvp))
         second = self.order >= 2
         sup = [self._support(f) for f in frames]
-        block = [v.block for v in sup]
         hess = [np.empty((n_batch, v.index.size, v.index.size, 6)) for v in sup] if second else []
+        # the loop below runs once per configuration and frame: everything it reads is bound
+        # to a local name first (Pinocchio's frame placements are a vector that lives in
+        # ``data`` and is updated in place)
+        oMf = data.oMf
+        joint_jacobians, placements = pin.computeJointJacobians, pin.updateFramePlacements
+        joint_hessians, jacobians = pin.computeJointKinematicHessians, pin.getFrameJacobian
+        frame_hessian, buffer_shape = pin.getFrameKinematicHessian, (nvp, nvp, 6)
+        per_frame = [
+            (f, placement[i], jac[i], hess[i] if second else None, sup[i].block)
+            for i, f in enumerate(frames)
+        ]
         for k in range(n_batch):
-            pin.computeJointJacobians(model, data, q_pin[k])
-            pin.updateFramePlacements(model, data)
+            joint_jacobians(model, data, q_pin[k])
+            placements(model, data)
             if second:
-                pin.computeJointKinematicHessians(model, data)
-            for i, f in enumerate(frames):
-                placement[i, k] = data.oMf[f].homogeneous
-                jac[i, k] = pin.getFrameJacobian(model, data, f, _LWA)
-                if second:
-                    raw = pin.getFrameKinematicHessian(model, data, f, _LWA)
-                    hess[i][k] = raw.reshape(nvp, nvp, 6)[block[i]]
+                joint_hessians(model, data)
+            for f, place_f, jac_f, hess_f, block in per_frame:
+                place_f[k] = oMf[f].homogeneous
+                jac_f[k] = jacobians(model, data, f, _LWA)
+                if hess_f is not None:
+                    hess_f[k] = frame_hessian(model, data, f, _LWA).reshape(buffer_shape)[block]
         jac_q = jac @ self.G
         trans = np.ascontiguousarray(placement[..., :3, 3])
         rot = np.ascontiguousarray(placement[..., :3, :3])
@@ -358,19 +367,30 @@ class KinematicState:
         the cost: one contraction of the frame's kinematic Hessian for all the terms.
         """
         rot = self.rotation(frame_id)
+        world = [(None if r is None else matvec(rot, r), w, point) for r, w, point in terms]
+        return self.weighted_second_derivative_world(frame_id, world)
+
+    def weighted_second_derivative_world(
+        self, frame_id: int, terms: Sequence[tuple[FloatArray | None, FloatArray, bool]]
+    ) -> FloatArray:
+        """:meth:`weighted_second_derivative` with each term's vector given in world axes,
+        ``(r, w, point)`` with ``r = R·local`` (..., 3) (``None`` for the frame origin): for a
+        caller that has ``r`` at hand already."""
         omega = self.jacobian(frame_id)[..., 3:, :]
         w6 = np.zeros((*self.shape, 6))  # (linear; angular) weight on the frame's Hessian
         m = np.zeros((*self.shape, 3, 3))  # ω_a·((ω_b × r) × w) = ω_aᵀ [w]× [r]× ω_b
-        for local, weight, point in terms:
-            if local is None:  # the frame origin: no rotation part
+        for r, weight, point in terms:
+            if r is None:  # the frame origin: no rotation part
                 w6[..., :3] += weight
                 continue
-            rx = cross_matrix(matvec(rot, local))
+            rx = cross_matrix(r)
             w6[..., 3:] += matvec(rx, weight)  # r × w
             if point:
                 w6[..., :3] += weight
             m += cross_matrix(weight) @ rx
-        return self.weighted_hessian(frame_id, w6) + omega.swapaxes(-1, -2) @ (m @ omega)
+        out = self.weighted_hessian(frame_id, w6)
+        out += omega.swapaxes(-1, -2) @ (m @ omega)
+        return out
 
     # ------------------------------------------------------------------ points and vectors
     def point(self, frame_id: int, local: FloatArray) -> FloatArray:

@@ -97,6 +97,30 @@ class PadCurve:
             return self._constant(np.zeros(3), s)
         return -self.normal(s) / self.rho**2
 
+    def vectors(self, s: float | FloatArray) -> tuple[FloatArray, ...]:
+        """``r, n, r', n', r'', n''`` at ``s`` at once (each as its own method gives it), for
+        one ``cos``/``sin`` of ``s/ρ`` instead of one per vector."""
+        if self.rho == 0.0:
+            return (
+                self.point(s),
+                self.normal(s),
+                self.dpoint(s),
+                self.dnormal(s),
+                self.ddpoint(s),
+                self.ddnormal(s),
+            )
+        c, si = self._angle(s)
+        normal = c * self.n0 + si * self.t0
+        tangent = c * self.t0 - si * self.n0
+        return (
+            self.centre + self.rho * normal,
+            normal,
+            tangent,
+            tangent / self.rho,
+            -normal / self.rho,
+            -normal / self.rho**2,
+        )
+
     def closest_parameter(self, local_point: FloatArray) -> float:
         """The ``s ∈ [0, length]`` whose surface point is nearest ``local_point``."""
         d = np.asarray(local_point, dtype=float) - (self.x0 if self.rho == 0 else self.centre)

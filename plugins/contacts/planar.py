@@ -76,16 +76,24 @@ class PlanarDiscContact(ContactModel):
         key = (id(self), "curve")
         out = state.memo.get(key)
         if out is None:
-            s, curve = self.contact_parameter(state), self.curve
-            out = (
-                s,
-                curve.point(s),
-                curve.normal(s),
-                curve.dpoint(s),
-                curve.dnormal(s),
-                curve.ddpoint(s),
-                curve.ddnormal(s),
-            )
+            s = self.contact_parameter(state)
+            out = (s, *self.curve.vectors(s))
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
+
+    def _world_vectors(
+        self, state: KinematicState
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """``R r``, ``R n``, ``R r'`` and (a curved pad only; ``None`` on a straight one, where
+        ``n' = 0``) ``R n'`` of :meth:`_curve_vectors` in world axes, ``R`` the pad frame's
+        rotation, once per state: the rows and the curvature share them."""
+        key = (id(self), "world")
+        out = state.memo.get(key)
+        if out is None:
+            _, r, n, r1, n1, _, _ = self._curve_vectors(state)
+            rot = state.rotation(self.pad_frame)
+            n1_world = matvec(rot, n1) if self._curved else None
+            out = (matvec(rot, r), matvec(rot, n), matvec(rot, r1), n1_world)
             state.memo[key] = out
         return out  # type: ignore[return-value]
 
@@ -96,13 +104,27 @@ class PlanarDiscContact(ContactModel):
         derivatives (:func:`pad_point_derivatives`, :func:`pad_normal_derivatives`)."""
         key = (id(self), "pad", second)
         out = state.memo.get(key)
-        if out is None:
+        if out is None and second:
             _, r, n, r1, n1, r2, n2 = self._curve_vectors(state)
             index, frame = self._s_index(), self.pad_frame
             out = (
-                _on_pad(state, frame, r, r1, r2, index, point=True, second=second),
-                _on_pad(state, frame, n, n1, n2, index, point=False, second=second),
+                _on_pad(state, frame, r, r1, r2, index, point=True, second=True),
+                _on_pad(state, frame, n, n1, n2, index, point=False, second=True),
             )
+            state.memo[key] = out
+        elif out is None:  # first derivatives: _on_pad's, from the world vectors at hand
+            r, n, r1, n1 = self._world_vectors(state)
+            jac = state.jacobian(self.pad_frame)
+            omega = jac[..., 3:, :]
+            p = state.position(self.pad_frame) + r
+            jp = jac[..., :3, :] - cross_matrix(r) @ omega  # ∂(o + R r) = J_v + ω × R r
+            jn = -cross_matrix(n) @ omega  # ∂(R n) = ω × R n
+            index = self._s_index()
+            if index is not None:  # the s column: R r', R n' (n' = 0 on a straight pad)
+                jp[..., :, index] += r1
+                if n1 is not None:
+                    jn[..., :, index] += n1
+            out = ((p, jp, None), (n, jn, None))
             state.memo[key] = out
         return out  # type: ignore[return-value]
 
@@ -115,8 +137,10 @@ class PlanarDiscContact(ContactModel):
         out = state.memo.get(key)
         if out is None:
             f = self.object_frame
-            origin, ex = np.zeros(3), np.array([1.0, 0.0, 0.0])
-            c, jc = state.position(f), state.point_jacobian(f, origin)
+            origin, ex = np.zeros(3), _EX
+            c = state.position(f)
+            # the centre's Jacobian is the frame's linear rows (a view: read, never written)
+            jc = state.point_jacobian(f, origin) if second else state.jacobian(f)[..., :3, :]
             hc = state.point_hessian(f, origin) if second else None
             o, jo = state.vector(f, ex), state.vector_jacobian(f, ex)
             ho = state.vector_hessian(f, ex) if second else None
@@ -172,36 +196,47 @@ class PlanarDiscContact(ContactModel):
             raise RuntimeError("curvature needs a KinematicState of order 2")
         lam = np.asarray(lam)
         index = self._s_index()
-        _, r_local, n_local, r1_local, n1_local, r2_local, n2_local = self._curve_vectors(state)
+        *_, r2_local, n2_local = self._curve_vectors(state)
+        r, n_world, r1, n1 = self._world_vectors(state)
         _, (n, jn, _) = self._pad_geometry(state)
-        o = self._object_geometry(state)[3]
         w = np.zeros((*state.shape, 3))
         w[..., :2] = lam[..., :2]
         k3 = kappa * lam[..., 2, None]
         u = _angle_weight(n)
-        v = _angle_weight(o)
+        v = self._object_angle_weight(state)
         w_p, w_n = -w, k3 * u - self.obj.radius * w
         pad, obj = self.pad_frame, self.object_frame
-        out = state.weighted_second_derivative(pad, [(r_local, w_p, True), (n_local, w_n, False)])
+        out = state.weighted_second_derivative_world(pad, [(r, w_p, True), (n_world, w_n, False)])
         out += state.weighted_second_derivative(obj, [(None, w, True), (_EX, -k3 * v, False)])
         if self._normal_leaves_plane:
             out += k3[..., None] * _angle_first_order(n, jn)
         if index is not None:
             # the pad parameter: ∂²x/∂s∂q_b = ω_b × R r', so w·(…) = (R r' × w)·ω_b, and
             # ∂²x/∂s² = R r'' (x = p with r the pad point, x = n with r the normal)
-            rot = state.rotation(pad)
             # (a straight pad, ρ = 0: n' = r'' = n'' = 0, and their terms are left out)
-            axis = matvec(cross_matrix(matvec(rot, r1_local)), w_p)
-            if self._curved:
-                axis = axis + matvec(cross_matrix(matvec(rot, n1_local)), w_n)
+            axis = matvec(cross_matrix(r1), w_p)
+            if n1 is not None:  # a curved pad
+                axis = axis + matvec(cross_matrix(n1), w_n)
             mixed = (axis[..., None, :] @ state.jacobian(pad)[..., 3:, :])[..., 0, :]
             out[..., :, index] += 2.0 * mixed  # symmetrised below: both the row and the column
             if self._curved:
+                rot = state.rotation(pad)
                 out[..., index, index] += np.sum(
                     w_p * matvec(rot, r2_local) + w_n * matvec(rot, n2_local),
                     axis=-1,
                 )
-        return 0.5 * (out + out.swapaxes(-1, -2))
+        sym = out + out.swapaxes(-1, -2)
+        sym *= 0.5
+        return sym
+
+    def _object_angle_weight(self, state: KinematicState) -> FloatArray:
+        """:func:`_angle_weight` of the object's x axis (once per state, for every contact)."""
+        key = ("planar object angle weight", self.object_frame)
+        out = state.memo.get(key)
+        if out is None:
+            out = _angle_weight(self._object_geometry(state)[3])
+            state.memo[key] = out
+        return out
 
     def set_reference(self, state: KinematicState) -> None:
         s = float(self.contact_parameter(state))

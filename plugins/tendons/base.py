@@ -45,11 +45,14 @@ class TendonRoute(Plugin):
             revolute joint).
         batched: Whether the methods also accept a batch :class:`KinematicState` (leading
             axis; ``mu`` then has shape ``(B,)``).
+        linear: Whether ``a(q)`` is linear in ``q``, so that :meth:`curvature` is zero: the
+            grasp then leaves the route out of the curvature sum (default ``False``).
     """
 
     name: ClassVar[str]
     params: ClassVar[tuple[Param, ...]] = ()
     batched: ClassVar[bool] = False
+    linear: ClassVar[bool] = False
 
     def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
         self.tendon = tendon

@@ -25,6 +25,7 @@ class DirectDrive(TendonRoute):
 
     name = "direct"
     batched = True
+    linear = True  # curvature() is zero
 
     def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
         super().__init__(tendon, hand)

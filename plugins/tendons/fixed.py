@@ -30,6 +30,7 @@ class FixedRoute(TendonRoute):
 
     name = "fixed"
     batched = True
+    linear = True  # curvature() is zero
 
     def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
         super().__init__(tendon, hand)

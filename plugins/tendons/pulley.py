@@ -24,6 +24,7 @@ class PulleyRoute(TendonRoute):
 
     name = "pulley"
     batched = True
+    linear = True  # curvature() is zero
 
     def __init__(self, tendon: TendonAnnotation, hand: HandModel) -> None:
         super().__init__(tendon, hand)
