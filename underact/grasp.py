@@ -331,11 +331,11 @@ class Grasp:
         spatial object; broadcasts over the rows of a batch."""
         out = np.array(q, dtype=float)
         dq = np.asarray(dq)
+        if self.hand.motion == "planar":  # q and δq alike: θ, s, then (x, y, ψ)
+            out += dq
+            return out
         n = self.object_q.start
         out[..., :n] += dq[..., :n]
-        if self.hand.motion == "planar":
-            out[..., self.object_q] += dq[..., self.object_v]
-            return out
         pose = out[..., self.object_q]
         twist = np.broadcast_to(dq[..., self.object_v], (*pose.shape[:-1], 6))
         # row by row: a Pinocchio call costs about 1 µs, less than an SE(3) exponential written
@@ -351,13 +351,12 @@ class Grasp:
         """``q1 ⊖ q0``: the tangent ``δq`` with ``q0 ⊕ δq = q1`` (Pinocchio's free-flyer
         ``difference`` for a spatial object); broadcasts over the rows of a batch."""
         q0, q1 = np.asarray(q0), np.asarray(q1)
+        if self.hand.motion == "planar":  # q and δq alike: θ, s, then (x, y, ψ)
+            return np.subtract(q1, q0, dtype=np.float64)
         shape = np.broadcast_shapes(q0.shape, q1.shape)[:-1]
         out = np.zeros((*shape, self.nv))
         n = self.object_q.start
         out[..., :n] = q1[..., :n] - q0[..., :n]
-        if self.hand.motion == "planar":
-            out[..., self.object_v] = q1[..., self.object_q] - q0[..., self.object_q]
-            return out
         a = np.broadcast_to(q0[..., self.object_q], (*shape, 7)).reshape(-1, 7)
         b = np.broadcast_to(q1[..., self.object_q], (*shape, 7)).reshape(-1, 7)
         tangent = [pin.difference(self._lie, x, y) for x, y in zip(a, b, strict=True)]

@@ -250,12 +250,14 @@ def angle_derivatives(v: FloatArray, jac: FloatArray, hess: FloatArray | None) -
     leading batch axes broadcast.
     """
     x, y = v[..., 0], v[..., 1]
-    r2 = x * x + y * y
     jx, jy = jac[..., 0, :], jac[..., 1, :]
+    if hess is None:  # the value and gradient alone, with the trailing axis kept
+        x1, y1 = v[..., 0:1], v[..., 1:2]
+        grad = (x1 * jy - y1 * jx) / (x1 * x1 + y1 * y1)
+        return Derivatives(np.arctan2(y, x), grad, None)
+    r2 = x * x + y * y
     num = x[..., None] * jy - y[..., None] * jx
     grad = num / r2[..., None]
-    if hess is None:
-        return Derivatives(np.arctan2(y, x), grad, None)
     x2, y2, r2_2 = x[..., None, None], y[..., None, None], r2[..., None, None]
     dnum = (
         jy[..., :, None] * jx[..., None, :]

@@ -100,15 +100,16 @@ class PadCurve:
     def vectors(self, s: float | FloatArray) -> tuple[FloatArray, ...]:
         """``r, n, r', n', r'', n''`` at ``s`` at once (each as its own method gives it), for
         one ``cos``/``sin`` of ``s/ρ`` instead of one per vector."""
-        if self.rho == 0.0:
-            return (
-                self.point(s),
-                self.normal(s),
-                self.dpoint(s),
-                self.dnormal(s),
-                self.ddpoint(s),
-                self.ddnormal(s),
-            )
+        if self.rho == 0.0:  # n' = r'' = n'' = 0; r' = t0 on a flat pad, 0 on a point
+            if isinstance(s, float) or np.ndim(s) == 0:  # one configuration: copies
+                x0, n0, t0 = self.x0.copy(), self.n0.copy(), self.t0.copy()
+            else:  # a batch: the constants broadcast (as _constant gives them)
+                x0, n0, t0 = self.x0, self.n0, self.t0
+            if self.pad.shape == "flat":
+                point, dpoint = self.x0 + np.asarray(s, dtype=float)[..., None] * self.t0, t0
+            else:
+                point, dpoint = x0, np.zeros(3)
+            return point, n0, dpoint, np.zeros(3), np.zeros(3), np.zeros(3)
         c, si = self._angle(s)
         normal = c * self.n0 + si * self.t0
         tangent = c * self.t0 - si * self.n0

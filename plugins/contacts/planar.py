@@ -142,7 +142,8 @@ class PlanarDiscContact(ContactModel):
             # the centre's Jacobian is the frame's linear rows (a view: read, never written)
             jc = state.point_jacobian(f, origin) if second else state.jacobian(f)[..., :3, :]
             hc = state.point_hessian(f, origin) if second else None
-            o, jo = state.vector(f, ex), state.vector_jacobian(f, ex)
+            o = state.vector(f, ex)
+            jo = -cross_matrix(o) @ state.jacobian(f)[..., 3:, :]  # vector_jacobian(f, ex)
             ho = state.vector_hessian(f, ex) if second else None
             out = (c, jc, hc, o, jo, *angle_derivatives(o, jo, ho))
             state.memo[key] = out
@@ -207,7 +208,8 @@ class PlanarDiscContact(ContactModel):
         w_p, w_n = -w, k3 * u - self.obj.radius * w
         pad, obj = self.pad_frame, self.object_frame
         out = state.weighted_second_derivative_world(pad, [(r, w_p, True), (n_world, w_n, False)])
-        out += state.weighted_second_derivative(obj, [(None, w, True), (_EX, -k3 * v, False)])
+        o = self._object_geometry(state)[3]  # R_o e_x
+        out += state.weighted_second_derivative_world(obj, [(None, w, True), (o, -k3 * v, False)])
         if self._normal_leaves_plane:
             out += k3[..., None] * _angle_first_order(n, jn)
         if index is not None:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from underact.description.types import PadAnnotation
-from underact.kinematics import cross_matrix
+from underact.kinematics import cross_matrix, matvec
 from underact.objects import ObjectShape
 from underact.plugins.contacts.base import ContactModel, FloatArray
 
@@ -29,8 +29,8 @@ if TYPE_CHECKING:
     from underact.kinematics import KinematicState
     from underact.model import HandModel
 
-#: Weighted second-derivative terms of one frame, ``(local, weight, point)`` as
-#: :meth:`KinematicState.weighted_second_derivative` takes them.
+#: Weighted second-derivative terms of one frame, ``(r, weight, point)`` with ``r`` in world
+#: axes, as :meth:`KinematicState.weighted_second_derivative_world` takes them.
 Terms = list[tuple[FloatArray, FloatArray, bool]]
 
 
@@ -86,12 +86,28 @@ class SpatialPoint(ContactModel):
     def _compute_rows(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
         return self._position_rows(state)
 
+    def _world_points(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
+        """``R_o r_o`` and ``R_f r_f``, the reference points from their frames' origins in
+        world axes (once per state: the rows and the curvature share them)."""
+        key = (id(self), "world points")
+        out = state.memo.get(key)
+        if out is None:
+            out = (
+                matvec(state.rotation(self.object_frame), self.object_point),
+                matvec(state.rotation(self.pad_frame), self.finger_point),
+            )
+            state.memo[key] = out
+        return out  # type: ignore[return-value]
+
     def _position_rows(self, state: KinematicState) -> tuple[FloatArray, FloatArray]:
-        """The three position rows ``c + R_o r_o − o_f − R_f r_f`` and their Jacobian."""
+        """The three position rows ``c + R_o r_o − o_f − R_f r_f`` and their Jacobian
+        ``J_v − [R r]× J_ω`` of each point (:meth:`KinematicState.point_jacobian`)."""
         obj, pad = self.object_frame, self.pad_frame
-        value = state.point(obj, self.object_point) - state.point(pad, self.finger_point)
-        jac = state.point_jacobian(obj, self.object_point) - state.point_jacobian(
-            pad, self.finger_point
+        r_o, r_f = self._world_points(state)
+        value = (state.position(obj) + r_o) - (state.position(pad) + r_f)
+        j_o, j_f = state.jacobian(obj), state.jacobian(pad)
+        jac = (j_o[..., :3, :] - cross_matrix(r_o) @ j_o[..., 3:, :]) - (
+            j_f[..., :3, :] - cross_matrix(r_f) @ j_f[..., 3:, :]
         )
         return value, jac
 
@@ -107,24 +123,30 @@ class SpatialPoint(ContactModel):
         self, state: KinematicState, lam: FloatArray
     ) -> tuple[Terms, Terms]:
         """The weighted terms of ``Σ λ_k ∇²ω_k`` on the object's and on the pad's frame (for
-        :meth:`KinematicState.weighted_second_derivative`): ``λ·∇²(R_o r_o)`` and
+        :meth:`KinematicState.weighted_second_derivative_world`): ``λ·∇²(c + R_o r_o)`` and
         ``−λ·∇²(o_f + R_f r_f)``."""
         w = np.asarray(lam)[..., :3]
-        return [(self.object_point, w, True)], [(self.finger_point, -w, True)]
+        r_o, r_f = self._world_points(state)
+        return [(r_o, w, True)], [(r_f, -w, True)]
 
     def curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         """``Σ_k λ_k ∇²ω_k``, ``(..., nv, nv)``, symmetric (batched)."""
         if state.order < 2:
             raise RuntimeError("curvature needs a KinematicState of order 2")
         on_object, on_pad = self._second_derivative_terms(state, lam)
-        out = state.weighted_second_derivative(self.object_frame, on_object)
-        out = out + state.weighted_second_derivative(self.pad_frame, on_pad)
-        out = out + self._first_order_curvature(state, lam)
-        return np.asarray(0.5 * (out + out.swapaxes(-1, -2)))
+        out = state.weighted_second_derivative_world(self.object_frame, on_object)
+        out += state.weighted_second_derivative_world(self.pad_frame, on_pad)
+        first = self._first_order_curvature(state, lam)
+        if first is not None:
+            out += first
+        sym = out + out.swapaxes(-1, -2)
+        sym *= 0.5
+        return sym
 
-    def _first_order_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
-        """Products of first derivatives in the curvature (none for the position rows)."""
-        return np.zeros((*state.shape, state.nv, state.nv))
+    def _first_order_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray | None:
+        """Products of first derivatives in the curvature (``None``: none, as for the position
+        rows)."""
+        return None
 
     def inward_normal(self, state: KinematicState) -> FloatArray:
         """Unit normal into the object at the contact, world axes, ``(..., 3)``."""

@@ -83,10 +83,10 @@ class SpatialSoftFinger(SpatialPoint):
         vector ``a``, ``λ_4 a`` on the pad's vector ``c`` (the products of first derivatives
         in :meth:`_first_order_curvature`)."""
         on_object, on_pad = super()._second_derivative_terms(state, lam)
-        a, _, c, _ = self._twist_vectors(state)
+        a, _, c, _ = self._twist_vectors(state)  # R_o a_o and R_f c_f: the terms' vectors
         k4 = np.asarray(lam)[..., 3, None]
-        on_object.append((self.object_a, k4 * c, False))
-        on_pad.append((self.finger_c, k4 * a, False))
+        on_object.append((a, k4 * c, False))
+        on_pad.append((c, k4 * a, False))
         return on_object, on_pad
 
     def _first_order_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
