@@ -96,3 +96,21 @@ def test_planar_difference_and_integrate_are_plain_arithmetic(rng: np.random.Gen
     assert np.array_equal(g.integrate(qs, dq), qs + dq)
     assert np.array_equal(g.integrate(q0, dq[0]), q0 + dq[0])
     assert g.difference(q0, qs).dtype == np.float64
+
+
+def test_a_kept_frame_list_is_still_checked_for_what_it_holds() -> None:
+    """The grasp keeps the frame lists it checked: one equal to a kept list but not of plain
+    ``int`` ids (``5.0`` hashes as ``5``) is checked again, and refused."""
+    from underact.errors import InvalidArgumentError
+
+    g = planar_grasp("rolling")
+    q = g.initial_guess()
+    frame = g.frames[0]
+    first = g.state(q, frames=[frame])
+    again = g.state(q, frames=[frame])
+    assert first.frames == again.frames
+    assert np.array_equal(first.jacobian(frame), again.jacobian(frame))
+    with pytest.raises(InvalidArgumentError, match="not a Pinocchio frame id"):
+        g.state(q, frames=[float(frame)])
+    with pytest.raises(InvalidArgumentError, match="not a Pinocchio frame id"):
+        g.state(q, frames=[g.hand.pin_model.nframes])

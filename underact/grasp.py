@@ -247,6 +247,7 @@ class Grasp:
         frames += self.closures.frames()
         self._frames = list(dict.fromkeys(frames))
         self._supports = {f: frame_support(hand.pin_model, f, self.G) for f in self._frames}
+        self._frame_lists: dict[tuple[int, ...], list[int]] = {}  # see _evaluated_frames
         if hand.motion == "spatial":  # the object's Lie group SE(3), as a Pinocchio model
             self._lie = pin.Model()
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
@@ -374,6 +375,29 @@ class Grasp:
         q = np.asarray(q)
         evaluated = self._frames
         if frames:
+            evaluated = self._evaluated_frames(frames)
+        return KinematicState(
+            self.hand.pin_model,
+            self._pin_data,
+            self.to_pinocchio(q),
+            self.G,
+            q,
+            evaluated,
+            order=order,
+            supports=self._supports,
+        )
+
+    def _evaluated_frames(self, frames: Sequence[int]) -> list[int]:
+        """:attr:`frames` and then ``frames``, each once, checked (and their supports known).
+
+        The same few lists of ``int`` ids are asked for state after state (a solve's body
+        frames): each is checked once and kept (at most 256 of them); any other list is checked
+        every time.
+        """
+        key = tuple(frames)
+        plain = all(type(f) is int for f in key)  # (5.0 or True would hash as 5 or 1)
+        evaluated = self._frame_lists.get(key) if plain else None
+        if evaluated is None:
             n_frames = self.hand.pin_model.nframes
             bad = [f for f in frames if not (isinstance(f, int | np.integer) and 0 <= f < n_frames)]
             if bad:
@@ -386,16 +410,11 @@ class Grasp:
             for f in evaluated:
                 if f not in self._supports:
                     self._supports[f] = frame_support(self.hand.pin_model, f, self.G)
-        return KinematicState(
-            self.hand.pin_model,
-            self._pin_data,
-            self.to_pinocchio(q),
-            self.G,
-            q,
-            evaluated,
-            order=order,
-            supports=self._supports,
-        )
+            if plain:
+                if len(self._frame_lists) >= 256:
+                    self._frame_lists.clear()
+                self._frame_lists[key] = evaluated
+        return evaluated
 
     @property
     def batched(self) -> bool:
