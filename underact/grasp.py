@@ -247,6 +247,7 @@ class Grasp:
         frames += self.closures.frames()
         self._frames = list(dict.fromkeys(frames))
         self._supports = {f: frame_support(hand.pin_model, f, self.G) for f in self._frames}
+        self._frame_lists: dict[tuple[int, ...], list[int]] = {}  # see _evaluated_frames
         if hand.motion == "spatial":  # the object's Lie group SE(3), as a Pinocchio model
             self._lie = pin.Model()
             self._lie.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
@@ -331,11 +332,11 @@ class Grasp:
         spatial object; broadcasts over the rows of a batch."""
         out = np.array(q, dtype=float)
         dq = np.asarray(dq)
+        if self.hand.motion == "planar":  # q and δq alike: θ, s, then (x, y, ψ)
+            out += dq
+            return out
         n = self.object_q.start
         out[..., :n] += dq[..., :n]
-        if self.hand.motion == "planar":
-            out[..., self.object_q] += dq[..., self.object_v]
-            return out
         pose = out[..., self.object_q]
         twist = np.broadcast_to(dq[..., self.object_v], (*pose.shape[:-1], 6))
         # row by row: a Pinocchio call costs about 1 µs, less than an SE(3) exponential written
@@ -351,13 +352,12 @@ class Grasp:
         """``q1 ⊖ q0``: the tangent ``δq`` with ``q0 ⊕ δq = q1`` (Pinocchio's free-flyer
         ``difference`` for a spatial object); broadcasts over the rows of a batch."""
         q0, q1 = np.asarray(q0), np.asarray(q1)
+        if self.hand.motion == "planar":  # q and δq alike: θ, s, then (x, y, ψ)
+            return np.subtract(q1, q0, dtype=np.float64)
         shape = np.broadcast_shapes(q0.shape, q1.shape)[:-1]
         out = np.zeros((*shape, self.nv))
         n = self.object_q.start
         out[..., :n] = q1[..., :n] - q0[..., :n]
-        if self.hand.motion == "planar":
-            out[..., self.object_v] = q1[..., self.object_q] - q0[..., self.object_q]
-            return out
         a = np.broadcast_to(q0[..., self.object_q], (*shape, 7)).reshape(-1, 7)
         b = np.broadcast_to(q1[..., self.object_q], (*shape, 7)).reshape(-1, 7)
         tangent = [pin.difference(self._lie, x, y) for x, y in zip(a, b, strict=True)]
@@ -375,6 +375,29 @@ class Grasp:
         q = np.asarray(q)
         evaluated = self._frames
         if frames:
+            evaluated = self._evaluated_frames(frames)
+        return KinematicState(
+            self.hand.pin_model,
+            self._pin_data,
+            self.to_pinocchio(q),
+            self.G,
+            q,
+            evaluated,
+            order=order,
+            supports=self._supports,
+        )
+
+    def _evaluated_frames(self, frames: Sequence[int]) -> list[int]:
+        """:attr:`frames` and then ``frames``, each once, checked (and their supports known).
+
+        The same few lists of ``int`` ids are asked for state after state (a solve's body
+        frames): each is checked once and kept (at most 256 of them); any other list is checked
+        every time.
+        """
+        key = tuple(frames)
+        plain = all(type(f) is int for f in key)  # (5.0 or True would hash as 5 or 1)
+        evaluated = self._frame_lists.get(key) if plain else None
+        if evaluated is None:
             n_frames = self.hand.pin_model.nframes
             bad = [f for f in frames if not (isinstance(f, int | np.integer) and 0 <= f < n_frames)]
             if bad:
@@ -387,16 +410,11 @@ class Grasp:
             for f in evaluated:
                 if f not in self._supports:
                     self._supports[f] = frame_support(self.hand.pin_model, f, self.G)
-        return KinematicState(
-            self.hand.pin_model,
-            self._pin_data,
-            self.to_pinocchio(q),
-            self.G,
-            q,
-            evaluated,
-            order=order,
-            supports=self._supports,
-        )
+            if plain:
+                if len(self._frame_lists) >= 256:
+                    self._frame_lists.clear()
+                self._frame_lists[key] = evaluated
+        return evaluated
 
     @property
     def batched(self) -> bool:
@@ -427,7 +445,10 @@ class Grasp:
     def contact_curvature(self, state: KinematicState, lam: FloatArray) -> FloatArray:
         """``Σ_i λ_i ∇²ω_i`` over every row of ``ω`` (contacts and closures)."""
         lam = np.asarray(lam, dtype=float)
-        out = self.closure_curvature(state, lam[..., self.closure_rows])
+        if self.closures.rows:
+            out = self.closure_curvature(state, lam[..., self.closure_rows])
+        else:  # no closure rows: their term is zero, and the sum starts at the first contact
+            out = np.zeros((*state.shape, self.nv, self.nv))
         for c, rows in zip(self.contacts, self.contact_rows, strict=True):
             out += c.curvature(state, lam[..., rows])
         return out
@@ -462,10 +483,13 @@ class Grasp:
         return np.stack([t.jacobian(state) for t in self.tendons], axis=-2)
 
     def tendon_curvature(self, state: KinematicState, mu: FloatArray) -> FloatArray:
-        """``Σ_j μ_j ∇²a_j``."""
+        """``Σ_j μ_j ∇²a_j`` (a :attr:`~underact.plugins.tendons.base.TendonRoute.linear`
+        route adds nothing and is left out)."""
         out = np.zeros((*state.shape, self.nv, self.nv))
         mu = np.asarray(mu, dtype=float)
         for j, t in enumerate(self.tendons):
+            if t.linear:
+                continue
             m = mu[..., j]
             out += t.curvature(state, float(m) if m.ndim == 0 else m)
         return out
