@@ -144,3 +144,44 @@ def test_tripod_fingertips_meet_above_a_25mm_sphere_and_clear_a_40mm_one() -> No
     clearance = report.stability.finger_clearance
     assert report.stability.stable and clearance is not None
     assert clearance[0] > 1e-3
+
+
+#: Bundled hands with no equilibrium on their own object at the default 2 mm squeeze, and why.
+NO_GRASP_AT_DEFAULT_SQUEEZE = {
+    "equilibrium-point-pinch": "its pads' normal forces rise ~6,900 N per mm at first contact",
+    "ihy-tripod": "on the 25 mm sphere its three fingertips meet within the squeeze",
+}
+
+
+@pytest.mark.parametrize("name", sorted(json.loads((HANDS_DIR / "index.json").read_text())))
+def test_no_stable_report_or_map_node_of_a_bundled_hand_interpenetrates(
+    name: str, tmp_path: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Every bundled hand on its own object at the default squeeze (body contacts on, the
+    default): a stable report, and every stable node of a small map from it, keep every body
+    pair at least −0.1 mm apart (a held contact's gap is 0 to hpp-fcl's rounding). The hands
+    of :data:`NO_GRASP_AT_DEFAULT_SQUEEZE` say they have no grasp there (exit 1)."""
+    from underact.cli.main import main
+    from underact.manifold import ReachableMap
+
+    entry = json.loads((HANDS_DIR / "index.json").read_text())[name]
+    kind = "cylinder" if entry["motion"] == "planar" else "sphere"
+    shape = ["--object", f"{kind}:diameter={entry['object_diameter'] * 1e3:g}mm"]
+    code = main(["report", name, *shape, "--no-design-rules", "--json"])
+    out = capsys.readouterr().out
+    report = json.loads(out)
+    if name in NO_GRASP_AT_DEFAULT_SQUEEZE:
+        assert code == 1 and not report["equilibrium"]["converged"], out
+        return
+    assert code == 0, out
+    clearance = report["bodies"]["clearance"]
+    if report["stability"]["stable"] and clearance is not None:
+        assert clearance["distance"] > -1e-4, clearance
+    path = tmp_path / "m.npz"  # type: ignore[operator]
+    code = main(["map", name, *shape, "--max-nodes", "40", "--out", str(path), "--json"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    reach = ReachableMap.load(path)
+    if reach.clearance.size:
+        assert np.all(reach.clearance[reach.stable] > -1e-4)
+    assert json.loads(out)["nodes"]["fingers_interpenetrating"] == 0
