@@ -171,11 +171,13 @@ def _print_forces(out: Any, d: dict[str, Any]) -> None:
     out.print(table)
     tendons = d["forces"]["tendons"]
     # a direct drive's or a synergy's effort is a torque: say which the line lists
-    pulled = {t.get("unit", F) == F for t in tendons}
-    title = {
-        frozenset({True}): "Tendon tensions",
-        frozenset({False}): "Input torques",
-    }.get(frozenset(pulled), "Input tensions and torques")
+    tensions = [t.get("unit", F) == F for t in tendons]
+    if all(tensions):
+        title = "Tendon tensions"
+    elif not any(tensions):
+        title = "Input torques"
+    else:
+        title = "Input tensions and torques"
     out.print(
         f"{title}: "
         + ", ".join(f"{literal(t['name'])} {fmt(t['tension'], t.get('unit', F))}" for t in tendons)
