@@ -9,6 +9,7 @@ those of `hands/openhand/README.md` and `hands/ihy/README.md`. SI units.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -155,7 +156,7 @@ NO_GRASP_AT_DEFAULT_SQUEEZE = {
 
 @pytest.mark.parametrize("name", sorted(json.loads((HANDS_DIR / "index.json").read_text())))
 def test_no_stable_report_or_map_node_of_a_bundled_hand_interpenetrates(
-    name: str, tmp_path: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Every bundled hand on its own object at the default squeeze (body contacts on, the
     default): a stable report, and every stable node of a small map from it, keep every body
@@ -177,7 +178,7 @@ def test_no_stable_report_or_map_node_of_a_bundled_hand_interpenetrates(
     clearance = report["bodies"]["clearance"]
     if report["stability"]["stable"] and clearance is not None:
         assert clearance["distance"] > -1e-4, clearance
-    path = tmp_path / "m.npz"  # type: ignore[operator]
+    path = tmp_path / "m.npz"
     code = main(["map", name, *shape, "--max-nodes", "40", "--out", str(path), "--json"])
     out = capsys.readouterr().out
     assert code == 0, out

@@ -1,8 +1,9 @@
 """A motion nothing resists is no stable grasp: a reduced stiffness zero to rounding.
 
 Two point contacts on a sphere leave it free to spin about the line through them. Computed,
-that mode's eigenvalue of ``Zᵀ S Z`` is not 0 but rounding (5.3·10⁻¹⁷ N·m/rad against
-``max|S|`` 1.1 on the Allegro pinch below), which a test ``λ > 0`` took for a stable grasp.
+that mode's eigenvalue of ``Zᵀ S Z`` is not 0 but rounding of either sign (+5.3·10⁻¹⁷ N·m/rad
+against ``max|S|`` 1.1 on the Allegro pinch below, −4.4·10⁻¹⁷ at a 1 mm squeeze), which a test
+``λ > 0`` took for a stable grasp where it came out positive.
 """
 
 from __future__ import annotations
@@ -32,7 +33,12 @@ def test_a_sphere_free_to_spin_between_two_point_contacts_is_not_stable(tmp_path
     path.write_bytes(sidecar.xml)
     hand = underact.load_hand("allegro_right_hand", annotations=path)
     # pads only: with body contacts the sphere rests on the index's phalanges (docs/cli.md)
-    eq = underact.initial_grasp(underact.Grasp(hand, sphere, bodies="ignore")).equilibrium
+    grasp = underact.Grasp(hand, sphere, bodies="ignore")
+    # the same free spin at another squeeze, whatever sign rounding gives its eigenvalue
+    other = analyse_stability(underact.initial_grasp(grasp, squeeze=0.001).equilibrium)
+    assert not other.stable
+    assert "zero to rounding" in other.condition("positive reduced stiffness").detail
+    eq = underact.initial_grasp(grasp).equilibrium
     assert eq.converged
     st = analyse_stability(eq)
     reduced = np.linalg.eigvalsh(st.reduced_stiffness)

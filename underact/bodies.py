@@ -1118,7 +1118,7 @@ class BodyContacts:
     #: What :func:`feature_of` reads of each shape (:func:`_shape_info`), read once.
     _info: list[tuple[Any, ...]] = field(default_factory=list, repr=False)
     #: :meth:`_members` of each sequence of pairs asked for.
-    _member_lists: dict[tuple[int, ...], list[int]] = field(default_factory=dict, repr=False)
+    _member_lists: dict[tuple[int, ...], tuple[int, ...]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         self._shape_in_frame = [
@@ -1424,12 +1424,15 @@ class BodyContacts:
         dependent there (docs/derivations.md, "Body contacts")."""
         return [min(self.groups[k], key=lambda m: float(gaps[m])) for k in active]
 
-    def _members(self, active: Sequence[int]) -> list[int]:
-        """Every pair of the groups of ``active``, in index order."""
+    def _members(self, active: Sequence[int]) -> tuple[int, ...]:
+        """Every pair of the groups of ``active``, in index order (kept per ``active``, as a
+        tuple no caller can change, for at most 256 sets held)."""
         key = tuple(int(k) for k in active)
         members = self._member_lists.get(key)
         if members is None:
-            members = sorted({m for k in key for m in self.groups[k]})
+            members = tuple(sorted({m for k in key for m in self.groups[k]}))
+            if len(self._member_lists) >= 256:
+                self._member_lists.clear()
             self._member_lists[key] = members
         return members
 

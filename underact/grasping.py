@@ -103,8 +103,9 @@ class SqueezeNotReached(EquilibriumNotFound):
 
     Attributes:
         result: The failed equilibrium (its last iterate).
-        squeeze: The squeeze asked for [m].
-        squeeze_reached: The largest squeeze [m] at which an equilibrium was found.
+        squeeze: The squeeze asked for [m, or rad for a hand whose inputs are angles].
+        squeeze_reached: The largest squeeze at which an equilibrium was found (its unit).
+        angle: Whether the inputs are angles (the squeezes in rad).
         causes: The physical causes at the failed iterate, one line each.
     """
 
@@ -119,6 +120,7 @@ class SqueezeNotReached(EquilibriumNotFound):
     ) -> None:
         """``angle``: the hand's inputs are angles, its squeeze in rad (else in m)."""
         self.squeeze, self.squeeze_reached, self.causes = squeeze, squeeze_reached, tuple(causes)
+        self.angle = angle
         super().__init__(result)
 
         def size(value: float) -> str:
@@ -468,7 +470,7 @@ def initial_grasp(
         ):
             # the last step took up a body contact: one equilibrium on the new piece gives no
             # chord of λ to see a loss of stability coming (the 25 mm iHY pinch's fingertips
-            # meet at 2.196 mm of squeeze and buckle 5 µm on, within the shortest step), so
+            # meet at 2.192 mm of squeeze and buckle 9.7 µm on, within the shortest step), so
             # smaller steps until a second one is on it
             step *= 0.25
             continue
@@ -571,7 +573,8 @@ def _stability_crossing(
         return None  # kink says nothing (λ jumps where the contact's row is taken up)
     core = stability_core([eq_b, eq_r])
     lam_b, lam_r = core.smallest_eigenvalue.tolist()
-    if not (core.independent.all() and 0.0 < lam_r < lam_b):
+    # (a value within the stiffness floor is a free motion, zero to rounding: no fall to chord)
+    if not (core.independent.all() and float(core.stiffness_floor[1]) < lam_r < lam_b):
         return None
     zero_at = s_r + lam_r * (s_r - s_b) / (lam_b - lam_r)
     # a fall that steepens (as toward a fold) reaches zero sooner than its chord says
@@ -609,7 +612,10 @@ def _past_stability(result: Equilibrium) -> bool:
         core = stability_core([result])
     except np.linalg.LinAlgError:  # numbers that are not finite: no judgement, solve on
         return False
-    return bool(core.independent[0] and core.smallest_eigenvalue[0] < 0.0)
+    # negative beyond rounding (a free motion's eigenvalue, zero to rounding, is no saddle)
+    return bool(
+        core.independent[0] and core.smallest_eigenvalue[0] < -float(core.stiffness_floor[0])
+    )
 
 
 #: Largest constraint violation [m, rad] of an iterate taken as on the constraints by

@@ -275,8 +275,8 @@ def buckling_squeeze(
     if not first.condition("positive reduced stiffness").satisfied:  # nothing to lose
         return BucklingSearch(
             None,
-            "not run: the grasp is not stable at the squeeze asked for (its reduced stiffness "
-            "is not positive)",
+            "not run: the grasp is not stable to begin with (its reduced stiffness is not "
+            "positive)",
             max_squeeze,
         )
     done, reached, forces = 0.0, eq, tuple(f.normal for f in first.forces)
@@ -476,8 +476,9 @@ def design_rules(
     """Evaluate the three design rules.
 
     Args:
-        eq: The squeezed equilibrium, or ``None`` if there is none (then rules 1, 2 and the
-            continuation are reported as failing, and rule 3 is still checked at ``touch``).
+        eq: The squeezed equilibrium, or ``None`` if there is none (then rules 1 and 2 are not
+            evaluated, :attr:`DesignRules.evaluated` false, the continuation is not run, and
+            rule 3 is still checked at ``touch``).
         touch: ``(q, μ)`` or ``(q, μ, ν)`` at first contact (``ν``: the free hand's coupling
             and loop multipliers); rule 3 is checked there with the pad normals as the
             force directions. Without it, rule 3 uses ``eq`` and its contact forces.

@@ -44,8 +44,9 @@ LIMIT_SLACK = 1e-9
 #: A reduced stiffness at most this fraction of ``S``'s largest entry is zero to the rounding
 #: of ``S`` (docs/derivations.md, "Stability"): a motion nothing resists. Two point contacts
 #: leave a sphere free to spin about the line through them: its eigenvalue comes out
-#: 5.3·10⁻¹⁷ N·m/rad against ``max|S|`` 1.1 (the Allegro pinch), about 50 roundings of ``S``;
-#: the bundled maps' stable nodes have at least 0.29 of their ``Zᵀ S Z``'s largest eigenvalue.
+#: ±(4–14)·10⁻¹⁷ N·m/rad against ``max|S|`` 1.1 (the Allegro pinch, by squeeze), below one
+#: rounding of ``S`` (2.5·10⁻¹⁶); the floor is about 45,000 roundings, and the bundled maps'
+#: stable nodes have at least 0.29 of their ``Zᵀ S Z``'s largest eigenvalue.
 ZERO_STIFFNESS_RTOL = 1e-11
 
 
@@ -404,7 +405,7 @@ def analyse_stability(
     )
     Z, reduced = core.null_basis[0], core.reduced[0]
     smallest = float(core.smallest_eigenvalue[0])
-    zero = 0.0 < smallest <= float(core.stiffness_floor[0])
+    zero = abs(smallest) <= float(core.stiffness_floor[0])  # of either sign
     conditions.append(
         Condition(
             ConditionName.POSITIVE_REDUCED_STIFFNESS.value,
