@@ -337,17 +337,52 @@ def _range_gap(J: FloatArray, c: FloatArray) -> float:
 
 
 def _box_infeasibility(J: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray) -> float:
-    """``min |J d + c|`` over the box ``lo ≤ d ≤ hi``: 0 when the step's constraints can be met."""
-    from scipy.optimize import lsq_linear
+    """``min |J d + c|`` over the box ``lo ≤ d ≤ hi``: 0 when the step's constraints can be met.
 
+    Where :func:`_point_in_box` finds a point of the box that meets them to
+    :data:`_FEASIBLE_GAP`, its residual is returned instead — an upper bound of the minimum,
+    so that every comparison with :data:`_FEASIBLE_GAP` decides as the minimum does — and
+    SciPy's bounded least squares (whose import costs 0.2–0.4 s the first time) is not run."""
     pinned = ~(hi > lo)  # a zero-width box (a coordinate on both its bounds) is no variable
     if pinned.any():
         c = c + J[:, pinned] @ lo[pinned]
         J, lo, hi = J[:, ~pinned], lo[~pinned], hi[~pinned]
         if not J.shape[1]:
             return float(np.linalg.norm(c))
+    met = _point_in_box(J, c, lo, hi)
+    if met <= _FEASIBLE_GAP:
+        return met
+    from scipy.optimize import lsq_linear
+
     result = lsq_linear(J, -c, bounds=(lo, hi), method="bvls")
     return float(np.linalg.norm(J @ result.x + c))
+
+
+def _point_in_box(
+    J: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray, rounds: int = 8
+) -> float:
+    """The least ``|J d + c|`` over a few points ``d`` of the box ``lo ≤ d ≤ hi``: the
+    least-squares solution on the coordinates still free, clipped into the box, the worst
+    violator then held at its bound, ``rounds`` times at most — a certificate of feasibility
+    where it comes out within :data:`_FEASIBLE_GAP`, not the minimum (``inf`` without one).
+    On the pinch maps' QPs whose infeasibility certificate ProxSuite gives falsely, the
+    second point meets the constraints to the minimum's own 10⁻¹⁶."""
+    n = J.shape[1]
+    held = np.zeros(n, dtype=bool)
+    at = np.zeros(n)
+    best = np.inf
+    for _ in range(rounds):
+        free = ~held
+        d = at.copy()
+        if free.any():
+            d[free] = np.linalg.lstsq(J[:, free], -(c + J[:, held] @ at[held]), rcond=None)[0]
+        best = min(best, float(np.linalg.norm(J @ np.clip(d, lo, hi) + c)))
+        over = np.where(free, np.maximum(lo - d, d - hi), -np.inf)
+        worst = int(np.argmax(over))
+        if best <= _FEASIBLE_GAP or not over[worst] > 0.0:
+            break
+        held[worst], at[worst] = True, lo[worst] if d[worst] < lo[worst] else hi[worst]
+    return best
 
 
 def _proxqp(
