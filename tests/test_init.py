@@ -129,32 +129,14 @@ def test_the_first_hand_cli_walk_through(
     assert "left_distal_link_0 – right_distal_link_0 meet (a body contact)" in check["messages"][0]
     assert data["object_xyz"][1] == pytest.approx(0.0732, abs=1e-3)
     # the report at the default squeeze fails as the check did, and at the one offered works
-    code, text, err = run(
-        capsys,
-        "report",
-        str(BLANK),
-        "--annotations",
-        str(final),
-        "--object",
-        "cylinder:diameter=20mm",
-    )
+    report_argv = ["report", str(BLANK), "--annotations", str(final)]
+    report_argv += ["--object", "cylinder:diameter=20mm"]
+    code, text, err = run(capsys, *report_argv)
     assert code == 1 and "Equilibrium NOT found" in text
     assert "left_distal_link_0 – right_distal_link_0 meet" in text
     offered = f"{math.floor(check['works'] * 1e5) / 100:g}mm"
     assert f"(--squeeze {offered})" in check["messages"][-1]
-    code, text, err = run(
-        capsys,
-        "report",
-        str(BLANK),
-        "--annotations",
-        str(final),
-        "--object",
-        "cylinder:diameter=20mm",
-        "--squeeze",
-        offered,
-        "--no-design-rules",
-        "--json",
-    )
+    code, text, err = run(capsys, *report_argv, "--squeeze", offered, "--no-design-rules", "--json")
     assert code == 0, err
     report = json.loads(text)
     assert report["equilibrium"]["converged"] and report["stability"]["stable"]

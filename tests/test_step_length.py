@@ -130,25 +130,19 @@ def test_the_step_limit_rule() -> None:
     assert limit.limit[0] == 0.2  # backtracked
 
 
-def test_a_cut_step_corrects_only_its_curvature(pinch, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    """From a point off the constraints (a tendon input 0.5 mm from the root's), a step cut by
-    ``max_step`` to ``t`` leaves ``(1 − t) c`` of its own linear correction to the next steps;
-    its first trial refused, the corrected trial cancels only the residual beyond that, so the
-    point taken keeps ``(1 − t) c`` (to second order), not a residual corrected to zero."""
-    from dataclasses import replace
-
+def _first_step(problem, n):  # type: ignore[no-untyped-def]
+    """The SQP's first QP step from ``problem``'s guess for a batch of ``n`` copies of it,
+    with what the line search takes: ``ev, q, rows, d, ρ, φ0, slope, c, jac`` (the merit's
+    ``ρ = 2|y|∞``; the root is far from its limits, so the box is open)."""
     from underact.equilibrium.qp import sqp_steps
 
-    grasp, root = pinch
-    problem = build_equilibrium(grasp, root.problem.alpha + np.array([0.0005, 0.0]), guess=root.q)
-    problem = replace(problem, settings=replace(problem.settings, max_step=0.01))
-    ev = sqp._Rows(problem, np.array([problem.alpha]), single=False)
-    q, rows = problem.guess[None], np.arange(1)
+    ev = sqp._Rows(problem, np.array([problem.alpha] * n), single=False)
+    q, rows = np.array([problem.guess] * n), np.arange(n)
     state = ev.state(q)
     c, jac = ev.constraints(state, rows)
     grad = ev.gradient(state)
     y = sqp._least_squares_multipliers(jac, grad)
-    box = np.full((1, grasp.nv), 1e3)  # the root is far from its limits
+    box = np.full((n, problem.grasp.nv), 1e3)
     steps = sqp_steps(
         ev.hessian(state, y, rows), grad, jac, c, -box, box, problem.settings, symmetric=True
     )
@@ -156,6 +150,20 @@ def test_a_cut_step_corrects_only_its_curvature(pinch, monkeypatch) -> None:  # 
     rho = 2.0 * np.abs(steps.y).max(axis=-1)
     phi0 = ev.energy(q, state) + rho * np.abs(c).sum(axis=-1)
     slope = (grad * d).sum(axis=-1) - rho * np.abs(c).sum(axis=-1)
+    return ev, q, rows, d, rho, phi0, slope, c, jac
+
+
+def test_a_cut_step_corrects_only_its_curvature(pinch, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """From a point off the constraints (a tendon input 0.5 mm from the root's), a step cut by
+    ``max_step`` to ``t`` leaves ``(1 − t) c`` of its own linear correction to the next steps;
+    its first trial refused, the corrected trial cancels only the residual beyond that, so the
+    point taken keeps ``(1 − t) c`` (to second order), not a residual corrected to zero."""
+    from dataclasses import replace
+
+    grasp, root = pinch
+    problem = build_equilibrium(grasp, root.problem.alpha + np.array([0.0005, 0.0]), guess=root.q)
+    problem = replace(problem, settings=replace(problem.settings, max_step=0.01))
+    ev, q, rows, d, rho, phi0, slope, c, jac = _first_step(problem, 1)
     calls = [0]
     armijo = sqp._armijo
 
@@ -184,24 +192,9 @@ def test_the_line_search_hands_on_the_kinematics_of_the_points_it_took(
     (both refused first), that round's state is handed on as it is, with no evaluation again;
     where the rows were taken in different rounds, the state is evaluated at the points
     taken."""
-    from underact.equilibrium.qp import sqp_steps
-
     grasp, root = pinch
     problem = build_equilibrium(grasp, root.problem.alpha + np.array([0.0005, 0.0]), guess=root.q)
-    ev = sqp._Rows(problem, np.array([problem.alpha] * 2), single=False)
-    q, rows = np.array([problem.guess] * 2), np.arange(2)
-    state = ev.state(q)
-    c, jac = ev.constraints(state, rows)
-    grad = ev.gradient(state)
-    y = sqp._least_squares_multipliers(jac, grad)
-    box = np.full((2, grasp.nv), 1e3)  # the root is far from its limits
-    steps = sqp_steps(
-        ev.hessian(state, y, rows), grad, jac, c, -box, box, problem.settings, symmetric=True
-    )
-    d = steps.d
-    rho = 2.0 * np.abs(steps.y).max(axis=-1)
-    phi0 = ev.energy(q, state) + rho * np.abs(c).sum(axis=-1)
-    slope = (grad * d).sum(axis=-1) - rho * np.abs(c).sum(axis=-1)
+    ev, q, rows, d, rho, phi0, slope, c, jac = _first_step(problem, 2)
     calls = [0]
     armijo = sqp._armijo
 
