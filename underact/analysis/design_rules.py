@@ -31,9 +31,9 @@ from numpy.typing import NDArray
 
 from underact.analysis.stability import (
     MIN_NORMAL_FORCE,
-    ZERO_STIFFNESS_RTOL,
     Stability,
     analyse_stability,
+    stiffness_floor,
 )
 from underact.equilibrium import Equilibrium, Status, build_equilibrium
 
@@ -518,8 +518,7 @@ def design_rules(
     normals = tuple(f.normal for f in st.forces)
     return DesignRules(
         elastic_restoration=float(eig[0]),
-        # zero to the rounding of ∇²V (stability.ZERO_STIFFNESS_RTOL) is no restoration
-        restores=bool(eig[0] > ZERO_STIFFNESS_RTOL * float(np.abs(hessV).max(initial=0.0))),
+        restores=bool(eig[0] > stiffness_floor(hessV)),  # zero to rounding restores nothing
         normal_forces=normals,
         passive_force=all(n > 0 for n in normals),
         centres=centres,

@@ -50,6 +50,12 @@ LIMIT_SLACK = 1e-9
 ZERO_STIFFNESS_RTOL = 1e-11
 
 
+def stiffness_floor(S: FloatArray) -> FloatArray:
+    """The eigenvalue of a reduced stiffness of ``S`` (``(…, n, n)``) at or below which it is
+    zero to rounding: :data:`ZERO_STIFFNESS_RTOL` ``· max|S|`` (``(…)``, the unit of ``S``)."""
+    return np.asarray(ZERO_STIFFNESS_RTOL * np.abs(S).max(axis=(-2, -1), initial=0.0))
+
+
 class ConditionName(str, Enum):
     """The stability conditions, in the order :func:`analyse_stability` reports them."""
 
@@ -126,7 +132,7 @@ class StabilityCore(NamedTuple):
             not computed, see ``singular_values`` of :func:`stability_core`).
         smallest_eigenvalue: Smallest eigenvalue of ``Zᵀ S Z`` (``inf`` without free motion).
         stiffness_floor: The eigenvalue at or below which ``Zᵀ S Z`` counts as singular,
-            :data:`ZERO_STIFFNESS_RTOL` ``· max|S|`` (``(B,)``, the unit of ``S``).
+            :func:`stiffness_floor` of ``S`` (``(B,)``, the unit of ``S``).
         weakest_normal: Smallest contact normal force [N] (``inf`` without contacts).
         friction_cost: ``f`` of eq. 21 (``inf`` where a normal force is not positive).
         limit_clearance: Least distance to a limit of the coordinates not held [m or rad]
@@ -240,7 +246,7 @@ def stability_core(
         g = first.problem.grasp
         J = np.array([J_all[i] for i in members])
         S = np.array([data[i].pseudo_stiffness for i in members])
-        floor[idx] = ZERO_STIFFNESS_RTOL * np.abs(S).max(axis=(-2, -1), initial=0.0)
+        floor[idx] = stiffness_floor(S)
         m, nv = J.shape[1:]
         certified = np.zeros(len(members), dtype=bool)
         if not singular_values:
