@@ -123,17 +123,16 @@ class SqueezeNotReached(EquilibriumNotFound):
         self.angle = angle
         super().__init__(result)
 
-        def size(value: float) -> str:
-            return f"{value:.3g} rad" if angle else f"{value * 1e3:.3g} mm"
-
+        reached = squeeze_size(squeeze_reached, angle=angle, digits=3)
         found = (
-            f"an equilibrium exists up to a squeeze of {size(squeeze_reached)}"
+            f"an equilibrium exists up to a squeeze of {reached}"
             if squeeze_reached > 0.0
             else "no squeeze past first contact has an equilibrium"
         )
         because = "; ".join(self.causes) if self.causes else f"the solver: {result.reason}"
         self.args = (
-            f"squeeze {size(squeeze)}: no equilibrium of the initial grasp there; "
+            f"squeeze {squeeze_size(squeeze, angle=angle, digits=3)}: no equilibrium of the "
+            "initial grasp there; "
             f"{found}; at the failure: {because}",
         )
 
@@ -692,6 +691,12 @@ def physical_causes(
             "assumed springs), or count its mobility only"
         )
     return (*body_contacts_touching(grasp, q, held), *stops, *ends, *rigid)
+
+
+def squeeze_size(squeeze: float, *, angle: bool, digits: int) -> str:
+    """A squeeze [m, or rad for angle inputs] as text in its unit, to ``digits`` significant
+    digits: ``1.93 mm`` or ``0.02 rad``."""
+    return f"{squeeze:.{digits}g} rad" if angle else f"{squeeze * 1e3:.{digits}g} mm"
 
 
 def squeeze_option(squeeze: float, *, angle: bool) -> str | None:

@@ -994,10 +994,10 @@ def _check(
 
 def _squeeze_that_works(squeeze: float, grasp: Grasp) -> str:
     """The fix of a squeeze too deep: the largest that reached an equilibrium, as an option."""
-    from underact.grasping import input_dimension, squeeze_option
+    from underact.grasping import input_dimension, squeeze_option, squeeze_size
 
     angle = input_dimension(grasp.hand) == "angle"
-    size = f"{squeeze:.4g} rad" if angle else f"{squeeze * 1e3:.4g} mm"
+    size = squeeze_size(squeeze, angle=angle, digits=4)
     option = squeeze_option(squeeze, angle=angle)
     return f"fix: a smaller squeeze: an equilibrium exists up to {size}" + (
         f" (--squeeze {option})" if option else ""
