@@ -33,6 +33,9 @@ BoolArray = NDArray[np.bool_]
 
 #: Slack on the box of the step [rad, m].
 _BOX_TOL = 1e-12
+#: The bound standing in for "no limit" in a QP's box [rad, m]: the SQP's for coordinates
+#: without limits, and the dummy coordinates' of a padded batch (:func:`pad_with_dummies`).
+NO_LIMIT = 1e3
 #: Multiplier of the wrong sign tolerated at a held limit.
 _SIGN_TOL = 1e-10
 #: ProxSuite's own infeasibility tolerance (its default).
@@ -174,19 +177,19 @@ def pad_with_dummies(
     ``padding`` ``(B, r)`` marks which of the last ``r`` rows of each ``J`` (``(B, m, n)``)
     are padding (their ``J`` and ``c`` rows zero: a problem holding fewer body rows than the
     batch's most). One dummy coordinate is appended per slot, ``W = 1``, ``g = 0``, box
-    ``±10³``; a padding row becomes ``e_dummyᵀ d = 0`` (:func:`dummy_columns`), a real row
-    leaves its dummy free. The step, multipliers and convexification of the real coordinates
-    and rows are those of the problem without the padding (the dummies are pinned or free with
-    nothing to gain: their steps and multipliers are 0), and ``J`` keeps full row rank where
-    the real rows have it. Returns ``H, g, J, c, lo, hi`` of ``n + r`` coordinates."""
+    ± :data:`NO_LIMIT`; a padding row becomes ``e_dummyᵀ d = 0`` (:func:`dummy_columns`), a
+    real row leaves its dummy free. The step, multipliers and convexification of the real
+    coordinates and rows are those of the problem without the padding (the dummies are pinned
+    or free with nothing to gain: their steps and multipliers are 0), and ``J`` keeps full row
+    rank where the real rows have it. Returns ``H, g, J, c, lo, hi`` of ``n + r`` coordinates."""
     n_batch, n = g.shape
     r = padding.shape[1]
     H_out = np.zeros((n_batch, n + r, n + r))
     H_out[:, :n, :n] = H
     H_out[:, np.arange(n, n + r), np.arange(n, n + r)] = 1.0
     g_out = np.concatenate([g, np.zeros((n_batch, r))], axis=-1)
-    lo_out = np.concatenate([lo, np.full((n_batch, r), -1e3)], axis=-1)
-    hi_out = np.concatenate([hi, np.full((n_batch, r), 1e3)], axis=-1)
+    lo_out = np.concatenate([lo, np.full((n_batch, r), -NO_LIMIT)], axis=-1)
+    hi_out = np.concatenate([hi, np.full((n_batch, r), NO_LIMIT)], axis=-1)
     return H_out, g_out, dummy_columns(J, padding), c.copy(), lo_out, hi_out
 
 

@@ -20,12 +20,17 @@ from numpy.typing import NDArray
 from underact.bodies import BodyAnchor
 from underact.equilibrium.kkt import certify_full_rank, matrix_rank
 from underact.equilibrium.problem import EquilibriumProblem, limit_offsets
-from underact.equilibrium.qp import Steps, dummy_columns, pad_with_dummies, sqp_steps
+from underact.equilibrium.qp import (
+    NO_LIMIT,
+    Steps,
+    dummy_columns,
+    pad_with_dummies,
+    sqp_steps,
+)
 from underact.equilibrium.result import ActiveLimits, Equilibrium, KKTData, Status
 
 FloatArray = NDArray[np.float64]
 
-_BIG = 1e3  # bound standing in for "no limit" in the QP box
 _EPS = float(np.finfo(float).eps)
 _CONVERGED = "stationarity and constraints within tolerance"
 
@@ -366,8 +371,8 @@ def _solve(problems: Sequence[EquilibriumProblem], *, single: bool) -> list[Equi
         else:
             lag_f, jac_f, grad_f = lag[idx], jac[idx], grad[idx]
             x = limit_offsets(g, q[idx])
-        lo = np.minimum(np.where(finite_lo, lo_free - x, -_BIG), 0.0)
-        hi = np.maximum(np.where(finite_hi, hi_free - x, _BIG), 0.0)
+        lo = np.minimum(np.where(finite_lo, lo_free - x, -NO_LIMIT), 0.0)
+        hi = np.maximum(np.where(finite_hi, hi_free - x, NO_LIMIT), 0.0)
         c_f = c if every else c[idx]
         padding = None if ev.padding is None else ev.padding[rows[idx]]
         if padding is not None and padding.any():  # a dummy coordinate per body-row slot
